@@ -1,0 +1,80 @@
+"""Rotation conversions used by the motion layer.
+
+Euler angles go through :class:`scipy.spatial.transform.Rotation` (vectorised C code, every axis
+order); the torch side uses ``roma``. What lives here is only the project's conventions:
+BVH Euler orders, the 6D layout of the representation and the facing (yaw) rotation.
+
+Conventions
+-----------
+* Matrices act on column vectors: ``v_parent = R @ v_child``.
+* A BVH channel order such as ``Zrotation Xrotation Yrotation`` means ``R = Rz @ Rx @ Ry``:
+  scipy's *intrinsic* (upper-case) sequence ``"ZXY"``.
+* 6D = the first two **columns** of R, concatenated: ``[R[:, 0], R[:, 1]]`` (spec A.2).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+IDENTITY_6D = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+
+
+def euler_to_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
+    """Intrinsic Euler angles in degrees, shape (..., len(order)), to matrices (..., 3, 3)."""
+    angles_deg = np.asarray(angles_deg, dtype=np.float64)
+    lead = angles_deg.shape[:-1]
+    if not order:
+        return np.broadcast_to(np.eye(3), (*lead, 3, 3)).copy()
+    flat = angles_deg.reshape(-1, len(order))
+    mats = Rotation.from_euler(order.upper(), flat, degrees=True).as_matrix()
+    return mats.reshape(*lead, 3, 3)
+
+
+def matrix_to_euler(mats: np.ndarray, order: str) -> np.ndarray:
+    """Matrices (..., 3, 3) to intrinsic Euler angles in degrees (..., 3) for a 3-axis ``order``."""
+    mats = np.asarray(mats, dtype=np.float64)
+    lead = mats.shape[:-2]
+    with warnings.catch_warnings():
+        # Gimbal lock only means one angle is arbitrary; the matrix still round-trips exactly.
+        warnings.simplefilter("ignore", UserWarning)
+        ang = Rotation.from_matrix(mats.reshape(-1, 3, 3)).as_euler(order.upper(), degrees=True)
+    return ang.reshape(*lead, 3)
+
+
+def matrix_to_6d(mats: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (..., 6): first column then second column."""
+    return np.concatenate([mats[..., :, 0], mats[..., :, 1]], axis=-1)
+
+
+def sixd_to_matrix(d6: np.ndarray) -> np.ndarray:
+    """(..., 6) -> (..., 3, 3) by Gram-Schmidt (x = a/|a|, z = x×b/|x×b|, y = z×x)."""
+    a, b = d6[..., 0:3], d6[..., 3:6]
+    x = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    z = np.cross(x, b)
+    z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=-1)
+
+
+def yaw_matrix(angle_rad: np.ndarray | float) -> np.ndarray:
+    """Rotation about +Y by ``angle_rad``: (..., 3, 3)."""
+    angle = np.asarray(angle_rad, dtype=np.float64)
+    c, s = np.cos(angle), np.sin(angle)
+    z, o = np.zeros_like(c), np.ones_like(c)
+    return np.stack(
+        [np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2
+    )
+
+
+def facing_rotation(across: np.ndarray) -> np.ndarray:
+    """Yaw rotations (..., 3, 3) that turn the forward direction ``Y × across`` onto +Z.
+
+    ``across`` points from the character's left to its right side (spec A.3); the forward
+    vector is horizontal by construction, so the shortest-arc rotation onto +Z is a pure yaw.
+    """
+    fwd_x = across[..., 2]  # (Y × a).x = a.z
+    fwd_z = -across[..., 0]  # (Y × a).z = -a.x
+    return yaw_matrix(-np.arctan2(fwd_x, fwd_z))
