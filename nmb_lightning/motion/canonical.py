@@ -25,7 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from .features import facing_rotations
-from .kinematics import forward_kinematics
+from .kinematics import (
+    forward_kinematics,
+    global_rotations,
+    positions_from_global_rotations,
+)
 from .motion import Motion
 
 HML_AVG_BONELEN = 0.20921
@@ -111,12 +115,18 @@ def canonicalize(motion: Motion, rest: RestPose) -> Motion:
     Global positions equal the clip's own (aligned on its first frame, centred, scaled,
     grounded) computed with the rest pose's bone vectors.
     """
+    return canonicalize_with_positions(motion, rest)[0]
+
+
+def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion, np.ndarray]:
+    """:func:`canonicalize` plus the canonical global positions (F, J, 3), computed from the
+    global rotations already at hand instead of a second FK pass."""
     if tuple(motion.names) != rest.names or not np.array_equal(motion.parents, rest.parents):
         raise SkeletonMismatchError(
             f"{motion.source}: joints differ from the rest pose {rest.source} "
             f"({motion.n_joints} vs {len(rest.names)} joints)"
         )
-    g_rot = _global_rotations(motion.rotations, motion.parents)
+    g_rot = global_rotations(motion.rotations, motion.parents)
     based = g_rot @ np.swapaxes(rest.global_rotations, -1, -2)  # G Q⁰ᵀ: rest-relative
     local = np.empty_like(based)
     local[:, 0] = based[:, 0]
@@ -139,13 +149,10 @@ def canonicalize(motion: Motion, rest: RestPose) -> Motion:
     channels = [CANONICAL_ROOT_CHANNELS] + [
         () if j in leaves else CANONICAL_JOINT_CHANNELS for j in range(1, motion.n_joints)
     ]
-    return motion.replace(offsets=rest.offsets.copy(), channels=channels, rotations=local,
-                          translations=translations)
-
-
-def _global_rotations(rotations: np.ndarray, parents: np.ndarray) -> np.ndarray:
-    zeros = np.zeros(rotations.shape[:-1])
-    return forward_kinematics(rotations, zeros, parents)[0]
+    canon = motion.replace(offsets=rest.offsets.copy(), channels=channels, rotations=local,
+                           translations=translations)
+    positions = positions_from_global_rotations(r @ based, rest.offsets, root, rest.parents)
+    return canon, positions
 
 
 def _child_counts(parents: np.ndarray) -> np.ndarray:

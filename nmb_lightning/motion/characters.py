@@ -47,6 +47,7 @@ def _rows(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(lines, delimiter="\t"))
 
 
+@lru_cache(maxsize=8)
 def _packaged(name: str) -> str:
     return resources.files("nmb_lightning.motion").joinpath("data", name).read_text("utf-8")
 
@@ -77,7 +78,12 @@ def face_joint_table(extra: tuple[str, ...] = ()) -> list[dict[str, str]]:
             rows += _rows(Path(path).read_text("utf-8"))
         except OSError as exc:
             raise FaceJointsError(f"{path}: cannot read face-joint table ({exc})") from None
-    return rows + _rows(_packaged("face_joints.tsv"))
+    return rows + _packaged_face_rows()
+
+
+@lru_cache(maxsize=1)
+def _packaged_face_rows() -> list[dict[str, str]]:
+    return _rows(_packaged("face_joints.tsv"))
 
 
 def _tokens(name: str) -> list[str]:

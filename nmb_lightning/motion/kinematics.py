@@ -45,6 +45,37 @@ def forward_kinematics(
     return g_rot, g_pos
 
 
+def global_rotations(rotations: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """Global rotations (..., J, 3, 3) only: FK without the position work."""
+    g_rot = np.empty_like(rotations)
+    g_rot[..., 0, :, :] = rotations[..., 0, :, :]
+    for idx, par in _levels(tuple(int(p) for p in parents)):
+        g_rot[..., idx, :, :] = g_rot[..., par, :, :] @ rotations[..., idx, :, :]
+    return g_rot
+
+
+@lru_cache(maxsize=256)
+def ancestor_matrix(parents: tuple[int, ...]) -> np.ndarray:
+    """A (J, J) with A[j, k] = 1 when k is j or one of its ancestors, root excluded."""
+    n = len(parents)
+    a = np.zeros((n, n))
+    for j in range(1, n):
+        a[j] = a[parents[j]]
+        a[j, j] = 1.0
+    return a
+
+
+def positions_from_global_rotations(
+    g_rot: np.ndarray, offsets: np.ndarray, root: np.ndarray, parents: np.ndarray
+) -> np.ndarray:
+    """Global positions (F, J, 3) from global rotations (F, J, 3, 3), rest offsets (J, 3) and
+    the root trajectory (F, 3): every bone vector at once, then one sum over ancestors."""
+    par = np.asarray(parents)
+    bones = np.einsum("fjab,jb->fja", g_rot[:, par[1:]], offsets[1:])
+    anc = ancestor_matrix(tuple(int(p) for p in parents))[:, 1:]
+    return root[:, None, :] + np.einsum("jk,fkc->fjc", anc, bones)
+
+
 def forward_kinematics_torch(
     rotations: torch.Tensor, translations: torch.Tensor, parents: np.ndarray | list[int]
 ) -> tuple[torch.Tensor, torch.Tensor]:

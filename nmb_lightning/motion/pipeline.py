@@ -16,7 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from .bvh import load_bvh
-from .canonical import RestPose, build_rest_pose, canonicalize, choose_rest_file
+from .canonical import (
+    RestPose,
+    build_rest_pose,
+    canonicalize,
+    canonicalize_with_positions,
+    choose_rest_file,
+)
 from .characters import character_info, foot_joints_for, resolve_face_joints
 from .features import extract_features
 from .fixes import fix_redundant_root
@@ -68,9 +74,13 @@ class Character:
 
     def features(self, motion: Motion, canonical: bool = True) -> np.ndarray:
         """Features (F-1, J, 13) of a clip of this character."""
-        m = self.canonical(motion) if canonical else motion
-        return motion_features(m, list(self.rest.face_joints), list(self.rest.foot_joints),
-                               self.rest.yaw_deg)
+        if canonical:
+            motion, positions = canonicalize_with_positions(motion, self.rest)
+        else:
+            positions = motion.global_positions()
+        return extract_features(positions, motion.rotations, motion.parents,
+                                list(self.rest.face_joints), list(self.rest.foot_joints),
+                                yaw_deg=self.rest.yaw_deg)
 
 
 @lru_cache(maxsize=64)

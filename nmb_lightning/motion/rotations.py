@@ -22,15 +22,34 @@ from scipy.spatial.transform import Rotation
 IDENTITY_6D = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
 
 
+def axis_rotation(axis: str, angle_rad: np.ndarray) -> np.ndarray:
+    """Elementary rotations (..., 3, 3) about ``axis`` ('X', 'Y' or 'Z')."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    out = np.zeros((*np.shape(angle_rad), 3, 3))
+    i = "XYZ".index(axis.upper())
+    j, k = (i + 1) % 3, (i + 2) % 3
+    out[..., i, i] = 1.0
+    out[..., j, j] = c
+    out[..., k, k] = c
+    out[..., j, k] = -s
+    out[..., k, j] = s
+    return out
+
+
 def euler_to_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
-    """Intrinsic Euler angles in degrees, shape (..., len(order)), to matrices (..., 3, 3)."""
-    angles_deg = np.asarray(angles_deg, dtype=np.float64)
-    lead = angles_deg.shape[:-1]
+    """Intrinsic Euler angles in degrees, shape (..., len(order)), to matrices (..., 3, 3).
+
+    ``R = R_order[0] @ R_order[1] @ ...``. Composed with numpy here rather than scipy because
+    this is the hot path of BVH parsing and the direct product is several times faster; the
+    tests check it against :class:`scipy.spatial.transform.Rotation`.
+    """
+    rad = np.deg2rad(np.asarray(angles_deg, dtype=np.float64))
     if not order:
-        return np.broadcast_to(np.eye(3), (*lead, 3, 3)).copy()
-    flat = angles_deg.reshape(-1, len(order))
-    mats = Rotation.from_euler(order.upper(), flat, degrees=True).as_matrix()
-    return mats.reshape(*lead, 3, 3)
+        return np.broadcast_to(np.eye(3), (*rad.shape[:-1], 3, 3)).copy()
+    out = axis_rotation(order[0], rad[..., 0])
+    for k in range(1, len(order)):
+        out = out @ axis_rotation(order[k], rad[..., k])
+    return out
 
 
 def matrix_to_euler(mats: np.ndarray, order: str) -> np.ndarray:
