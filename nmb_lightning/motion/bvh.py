@@ -113,9 +113,9 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
     stack: list[int] = []  # indices into nodes of open blocks
     pending: int | None = None  # node waiting for its '{'
     root_closed = False
-    for i in range(i + 1, len(lines)):
-        lineno = i + 1
-        s = lines[i].strip()
+    for k in range(i + 1, len(lines)):
+        lineno = k + 1
+        s = lines[k].strip()
         if not s:
             continue
         head = s.split(None, 1)[0]
@@ -127,7 +127,7 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
                                f"closed before MOTION", lineno)
             if not nodes:
                 raise BVHError(source, "hierarchy has no ROOT", lineno)
-            return nodes, i
+            return nodes, k
         # braces, possibly several on one line ("}}") or trailing a header ("JOINT a {")
         if set(s) <= set("{} \t"):
             for ch in s:

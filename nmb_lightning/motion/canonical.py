@@ -137,7 +137,7 @@ def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion,
     # Facing of the first frame as it will be drawn (rest bones), so it is exactly +Z after.
     frame0 = rest.offsets.copy()
     frame0[0] = motion.translations[0, 0] * rest.scale
-    r = facing_rotations(forward_kinematics(local[0], frame0, rest.parents)[1], 
+    r = facing_rotations(forward_kinematics(local[0], frame0, rest.parents)[1],
                          list(rest.face_joints), rest.yaw_deg)
     local[:, 0] = r @ local[:, 0]
     root = (r @ motion.translations[:, 0, :, None])[..., 0]

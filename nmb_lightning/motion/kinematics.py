@@ -114,7 +114,8 @@ class _TorchPlan:
             for k, j in enumerate(level):
                 where[int(j)] = k
         self.levels = [
-            (level, np.array([where[parents[j]] for j in level], dtype=np.int64)) for level in lv[1:]
+            (level, np.array([where[parents[j]] for j in level], dtype=np.int64))
+            for level in lv[1:]
         ]
         concat = np.concatenate(lv)
         self.inverse = np.argsort(concat)

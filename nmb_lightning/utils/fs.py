@@ -1,4 +1,4 @@
-"""Atomic file writes: a killed process never leaves a half-written file that a later read trusts."""
+"""Atomic file writes: a killed process never leaves a half-written file that is trusted."""
 
 from __future__ import annotations
 

@@ -34,7 +34,7 @@ def skel() -> Skeleton:
 
 def test_relations(skel):
     rel = skel.relations()
-    assert rel[0, 0] == REL_SELF and rel[2, 2] == REL_END_EFFECTOR and rel[10, 10] == REL_END_EFFECTOR
+    assert rel[0, 0] == REL_SELF and rel[2, 2] == rel[10, 10] == REL_END_EFFECTOR
     assert rel[1, 0] == REL_PARENT and rel[0, 1] == REL_CHILD
     assert rel[2, 3] == REL_SIBLING and rel[1, 4] == REL_SIBLING
     assert rel[0, 2] == REL_NONE and rel[2, 5] == REL_NONE
