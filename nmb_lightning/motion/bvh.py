@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import os
 import re
-import warnings
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -325,21 +324,14 @@ def _parse_motion(lines, motion_line, channels, names, source):
         where = data_lines[-1][0] if data_lines else lineno
         raise BVHError(source, f"'Frames: {n_frames}' but {len(data_lines)} motion lines follow",
                        where)
-    for ln_no, ln in data_lines:
-        count = len(ln.split())
-        if count != n_chan:
-            raise BVHError(source, f"expected {n_chan} values on a motion line, found {count}",
-                           ln_no)
-    body = "\n".join(ln for _, ln in data_lines)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            values = np.fromstring(body, dtype=np.float64, sep=" ")  # fast C parser
-    except (ValueError, DeprecationWarning):
+        # numpy's C reader; it also rejects rows whose column count differs from the first
+        values = np.loadtxt([ln for _, ln in data_lines], dtype=np.float64, comments=None,
+                            ndmin=2)
+    except ValueError:
         values = None
-    if values is None or values.size != n_frames * n_chan:
-        _raise_bad_number(data_lines, source)
-    values = values.reshape(n_frames, n_chan)
+    if values is None or values.shape != (n_frames, n_chan):
+        _diagnose_motion_lines(data_lines, n_chan, source)
     bad = ~np.isfinite(values)
     if bad.any():
         f, c = np.argwhere(bad)[0]
@@ -349,9 +341,14 @@ def _parse_motion(lines, motion_line, channels, names, source):
     return n_frames, frame_time, values
 
 
-def _raise_bad_number(data_lines, source):
+def _diagnose_motion_lines(data_lines, n_chan: int, source: str) -> None:
+    """Slow path, only for broken files: find the first bad line and say what is wrong."""
     for ln_no, ln in data_lines:
-        for tok in ln.split():
+        toks = ln.split()
+        if len(toks) != n_chan:
+            raise BVHError(source, f"expected {n_chan} values on a motion line, found "
+                           f"{len(toks)}", ln_no)
+        for tok in toks:
             try:
                 float(tok)
             except ValueError:
