@@ -167,7 +167,11 @@ def resolve_face_joints(
     )
 
 
-def foot_joints_for(skel: Skeleton, character: str | None = None) -> list[int]:
-    """Foot joints by the G.4 name rule; every joint for snakes."""
-    info = character_info(character)
-    return skel.foot_joints(all_joints=info is not None and info.group == SNAKE_GROUP)
+def foot_joints_for(
+    skel: Skeleton, character: str | None = None, group: str | None = None
+) -> list[int]:
+    """Foot joints by the G.4 name rule; every joint for snakes (``group``, else the table)."""
+    if group is None:
+        info = character_info(character)
+        group = info.group if info else None
+    return skel.foot_joints(all_joints=group == SNAKE_GROUP)

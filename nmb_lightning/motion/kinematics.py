@@ -8,8 +8,12 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # torch loads lazily: the numpy paths (preprocessing workers) never need it
+    import torch
 
 from .skeleton import depth_levels
 
@@ -84,6 +88,8 @@ def forward_kinematics_torch(
     A joint's parent always sits on the previous depth level, so each level is one batched
     matmul against the previous level's results; nothing autograd saved is modified in place.
     """
+    import torch
+
     translations = translations.expand(*rotations.shape[:-1])
     plan = _torch_plan(tuple(int(p) for p in parents))
     dev = rotations.device

@@ -47,10 +47,15 @@ class Character:
         rest: Motion,
         name: str | None = None,
         face_joints: list[str] | tuple[str, ...] | None = None,
+        *,
+        face_tables: tuple[str, ...] = (),
+        group: str | None = None,
     ) -> Character:
+        """``face_tables``: extra face-joint TSVs (a dataset's own); ``group`` overrides the
+        Truebones table (snakes use every joint as a foot)."""
         info = character_info(name)
-        face = resolve_face_joints(rest.skeleton, name, face_joints)
-        feet = foot_joints_for(rest.skeleton, name)
+        face = resolve_face_joints(rest.skeleton, name, face_joints, tables=face_tables)
+        feet = foot_joints_for(rest.skeleton, name, group)
         pose = build_rest_pose(
             rest, face, feet,
             yaw_deg=info.yaw_deg if info else 0.0,

@@ -1,0 +1,33 @@
+"""Shared plumbing of the command-line entry points: config location and user-error handling."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+if not OmegaConf.has_resolver("basename"):
+    OmegaConf.register_new_resolver("basename", lambda p: Path(str(p)).name or "data")
+
+
+def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
+    """Run ``task``; a user mistake prints one line and exits 2 (tracebacks with ``debug``
+    or ``HYDRA_FULL_ERROR=1``)."""
+    from .data.cache import CacheError
+    from .data.preprocess import PreprocessError
+    from .motion import BVHError, FaceJointsError
+
+    user_errors = (BVHError, FaceJointsError, CacheError, PreprocessError, FileNotFoundError,
+                   ValueError)
+    try:
+        return task() or 0
+    except user_errors as exc:
+        if debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,1 @@
+"""Dataset layer: preprocessing into a versioned cache, name embeddings, the DataModule."""

@@ -1,0 +1,87 @@
+"""Clips of a cache as training samples: per-character z-score, random crops, augmentation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from .augment import add_joint, remove_joints
+from .cache import MotionCache
+from .stats import normalize
+
+SNAKE_GROUP = "snakes"
+
+
+@dataclass(frozen=True)
+class ClipRef:
+    character: str
+    stem: str
+    n_frames: int
+
+
+class MotionDataset(Dataset):
+    """One item per clip. Training items are random ``crop``-frame windows (the crop start is
+    returned so positional encodings can use it); evaluation items start at frame 0.
+
+    ``augment``: probability of a joint-count augmentation (half removal, half insertion).
+    """
+
+    def __init__(self, cache: MotionCache, clips: list[ClipRef], *, crop: int = 40,
+                 random_crop: bool = True, augment: float = 0.0, max_joints: int = 143,
+                 preload: bool = True):
+        self.cache = cache
+        self.clips = clips
+        self.crop = crop
+        self.random_crop = random_crop
+        self.augment = augment
+        self.max_joints = max_joints
+        self._static = {name: self._character_arrays(name) for name in
+                        sorted({c.character for c in clips})}
+        self._data = {(c.character, c.stem): cache.load_clip(c.character, c.stem)
+                      for c in clips} if preload else None
+
+    def _character_arrays(self, name: str) -> dict:
+        rec = self.cache.characters[name]
+        a = rec.arrays
+        return {
+            "parents": a["parents"], "relations": a["relations"].astype(np.int64),
+            "distances": a["distances"].astype(np.int64), "rest": a["rest_features"],
+            "mean": a["mean"], "std": a["std"], "names": self.cache.name_embeddings(name),
+            "chains": rec.kinematic_chains, "snake": rec.group == SNAKE_GROUP,
+        }
+
+    def __len__(self) -> int:
+        return len(self.clips)
+
+    def n_joints(self, index: int) -> int:
+        return len(self._static[self.clips[index].character]["parents"])
+
+    def __getitem__(self, index: int) -> dict:
+        ref = self.clips[index]
+        x = (self._data[(ref.character, ref.stem)] if self._data is not None
+             else self.cache.load_clip(ref.character, ref.stem))
+        start = 0
+        if self.random_crop and len(x) > self.crop:
+            start = int(torch.randint(0, len(x) - self.crop + 1, ()).item())
+        st = self._static[ref.character]
+        sample = {"motion": x[start:start + self.crop], "rest": st["rest"], "names": st["names"],
+                  "mean": st["mean"], "std": st["std"], "parents": st["parents"],
+                  "relations": st["relations"], "distances": st["distances"],
+                  "chains": st["chains"]}
+        if self.augment > 0 and torch.rand(()).item() < self.augment:
+            rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, ()).item()))
+            if rng.random() < 0.5:
+                sample = remove_joints(sample, rng, snake=st["snake"])
+            else:
+                sample = add_joint(sample, rng, self.max_joints)
+        mean, std = sample["mean"], sample["std"]
+        return {
+            "motion": normalize(sample["motion"], mean, std).astype(np.float32),
+            "rest": normalize(sample["rest"], mean, std).astype(np.float32),
+            "names": sample["names"], "mean": mean, "std": std,
+            "relations": sample["relations"], "distances": sample["distances"],
+            "crop_start": start, "character": ref.character, "clip": ref.stem,
+        }

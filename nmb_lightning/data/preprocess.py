@@ -1,0 +1,442 @@
+"""Raw BVH folder → dataset cache: characters in parallel, restartable, bad files reported.
+
+Per character: choose the rest clip (spec G.2), canonicalise every clip slice (A.3–A.6),
+extract features (A.2), pool statistics (A.7), derive the skeleton conditions (B), and write it
+all atomically with the character's JSON record last. A re-run skips characters whose inputs and
+settings hash to the recorded value, so an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import signal
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..motion import (
+    HML_AVG_BONELEN,
+    BVHError,
+    Character,
+    FaceJointsError,
+    SkeletonMismatchError,
+    choose_rest_file,
+    read_clip,
+    save_bvh,
+    split_ranges,
+    truebones_characters,
+)
+from ..motion.canonical import SPLIT_LENGTH, SPLIT_THRESHOLD, canonicalize_with_positions
+from ..motion.features import FOOT_CONTACT_HEIGHT_THRESH, FOOT_CONTACT_VEL_THRESH, extract_features
+from ..utils.fs import atomic_write_text
+from .cache import (
+    CACHE_FORMAT,
+    CACHE_VERSION,
+    CHARACTER_FILE,
+    MANIFEST,
+    NAMES_FILE,
+    CacheError,
+    CharacterRecord,
+    ClipRecord,
+    character_dir,
+    read_character,
+    save_npy,
+    save_npz,
+    write_character,
+)
+from .names import clean_joint_name, make_embedder
+from .stats import pooled_stats
+
+SUBSETS = ("all", "bipeds", "quadrupeds", "flying", "millipeds", "snakes", "fish",
+           "millipeds_snakes")
+DATASET_FACE_TABLE = "face_joints.tsv"
+DATASET_GROUP_TABLE = "characters.tsv"
+_KILL_ENV = "NMB_DEBUG_KILL_AFTER_WRITES"  # test hook: SIGKILL self after N clip writes
+
+
+class PreprocessError(RuntimeError):
+    """A user-facing preprocessing failure (bad folder, strict mode, settings clash)."""
+
+
+@dataclass
+class CharacterResult:
+    name: str
+    status: str  # "done" | "up to date" | "empty" | "failed"
+    clips: int = 0
+    frames: int = 0
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    reason: str = ""
+    input_hash: str = ""
+    seconds: float = 0.0
+
+
+@dataclass
+class Summary:
+    out_dir: Path
+    results: list[CharacterResult]
+    seconds: float
+    changed: bool
+    job_seconds: float = 0.0  # wall time of the per-character work (no model loading)
+
+    @property
+    def frames(self) -> int:
+        return sum(r.frames for r in self.results)
+
+    def lines(self) -> list[str]:
+        done = [r for r in self.results if r.status == "done"]
+        fresh = [r for r in self.results if r.status == "up to date"]
+        bad = [r for r in self.results if r.status in ("empty", "failed")]
+        clips = sum(r.clips for r in self.results)
+        out = [f"cache {self.out_dir}: {len(done) + len(fresh)} characters, {clips} clips, "
+               f"{self.frames} frames ({len(done)} processed, {len(fresh)} up to date) in "
+               f"{self.seconds:.1f} s"]
+        processed = sum(r.frames for r in done)
+        if processed and self.job_seconds > 0:
+            out.append(f"  processed {processed} frames at {processed / self.job_seconds:.0f} "
+                       "frames/s (parse, canonicalise, features, write)")
+        skipped = [(p, why) for r in self.results for p, why in r.skipped]
+        if skipped:
+            out.append(f"  skipped {len(skipped)} file(s):")
+            out += [f"    {p}: {why}" for p, why in skipped]
+        for r in bad:
+            out.append(f"  character {r.name} has no usable clip: {r.reason}")
+        if not self.changed:
+            out.append("  nothing to do: the cache is up to date")
+        return out
+
+
+def settings_for(embedder: str, embedding_dim: int) -> dict:
+    """Everything that changes the cache's content; a cache is only reused when it matches."""
+    return {
+        "cache_version": CACHE_VERSION,
+        "embedder": embedder,
+        "embedding_dim": embedding_dim,
+        "split_threshold": SPLIT_THRESHOLD,
+        "split_length": SPLIT_LENGTH,
+        "bone_length": HML_AVG_BONELEN,
+        "contact_vel": FOOT_CONTACT_VEL_THRESH,
+        "contact_height": FOOT_CONTACT_HEIGHT_THRESH,
+        "redundant_root_fix": True,
+    }
+
+
+# --- discovering the input ----------------------------------------------------------------------
+def find_characters(raw_dir: Path, character: str | None = None) -> dict[str, list[Path]]:
+    """``<raw>/<Character>/*.bvh`` (the Truebones layout), or one character's folder of BVHs."""
+    if not raw_dir.is_dir():
+        raise PreprocessError(f"{raw_dir}: no such folder")
+    direct = sorted(p for p in raw_dir.glob("*.bvh"))
+    if direct:
+        return {character or raw_dir.name: direct}
+    found = {d.name: sorted(d.rglob("*.bvh")) for d in sorted(raw_dir.iterdir()) if d.is_dir()}
+    found = {k: v for k, v in found.items() if v}
+    if character:
+        if character not in found:
+            raise PreprocessError(f"{raw_dir}: no folder for character {character!r} "
+                                  f"(found: {', '.join(found) or 'none'})")
+        found = {character: found[character]}
+    if not found:
+        raise PreprocessError(f"{raw_dir}: no BVH files (expected <raw>/<Character>/*.bvh or a "
+                              "folder of BVH files of one character)")
+    return found
+
+
+def dataset_groups(raw_dir: Path) -> dict[str, str]:
+    """Character → group: the Truebones table, overridden by ``<raw>/characters.tsv``."""
+    groups = {k: v.group for k, v in truebones_characters().items()}
+    table = raw_dir / DATASET_GROUP_TABLE
+    if table.exists():
+        for ln in table.read_text().splitlines()[1:]:
+            parts = ln.split("\t")
+            if len(parts) >= 2 and not ln.startswith("#"):
+                groups[parts[0]] = parts[1].strip()
+    return groups
+
+
+def select_subset(names: list[str], groups: dict[str, str], subset: str) -> list[str]:
+    """Characters of a named subset (spec G.1); ``*_clean`` drops the ground-connected ones."""
+    base, clean = (subset[:-6], True) if subset.endswith("_clean") else (subset, False)
+    if base not in SUBSETS:
+        raise PreprocessError(f"unknown subset {subset!r} (choose {', '.join(SUBSETS)}, or any "
+                              "of them with _clean)")
+    wanted = {"millipeds_snakes": {"millipeds", "snakes"}}.get(base, {base})
+    table = truebones_characters()
+    out = [n for n in names if base == "all" or groups.get(n) in wanted]
+    if clean:
+        out = [n for n in out if not (n in table and table[n].connected_to_ground)]
+    return out
+
+
+def _hash_inputs(files: list[Path], root: Path, extra: dict) -> str:
+    h = hashlib.sha256(json.dumps(extra, sort_keys=True).encode())
+    for f in files:
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:32]
+
+
+# --- one character (runs in a worker process) ----------------------------------------------------
+@dataclass
+class _Job:
+    name: str
+    files: list[Path]
+    raw_dir: Path
+    out_dir: Path
+    settings: dict
+    group: str
+    face_tables: tuple[str, ...]
+    face_joints: tuple[str, ...] | None
+    keep_bvh: bool
+    strict: bool
+
+
+def process_character(job: _Job) -> CharacterResult:
+    t0 = time.perf_counter()
+    extra = {"settings": job.settings, "group": job.group, "face_joints": job.face_joints,
+             "tables": [Path(t).read_text() for t in job.face_tables], "bvh": job.keep_bvh}
+    digest = _hash_inputs(job.files, job.raw_dir, extra)
+    cdir = character_dir(job.out_dir, job.name)
+    if (cdir / CHARACTER_FILE).exists():
+        try:
+            old = read_character(job.out_dir, job.name)
+        except CacheError:
+            old = None
+        if old is not None and old.input_hash == digest:
+            return CharacterResult(job.name, "up to date", len(old.clips),
+                                   sum(c.n_frames for c in old.clips), input_hash=digest)
+    if cdir.exists():  # stale or half-written: the record goes first, then everything else
+        (cdir / CHARACTER_FILE).unlink(missing_ok=True)
+        shutil.rmtree(cdir)
+    result = CharacterResult(job.name, "done", input_hash=digest)
+
+    def rel(p: Path) -> str:
+        return str(p.relative_to(job.raw_dir))
+
+    motions = {}
+    for f in job.files:
+        try:
+            motions[f] = read_clip(f)
+        except BVHError as exc:
+            if job.strict:
+                raise PreprocessError(str(exc)) from None
+            result.skipped.append((rel(f), exc.reason + (f" (line {exc.line})" if exc.line
+                                                          else "")))
+    if not motions:
+        return _empty(result, "no readable BVH file", t0)
+    rest_file = choose_rest_file(list(motions))
+    try:
+        character = Character.from_rest_clip(
+            motions[rest_file], job.name, job.face_joints, face_tables=job.face_tables,
+            group=job.group)
+    except (FaceJointsError, ValueError) as exc:
+        if job.strict:
+            raise PreprocessError(f"{job.name}: {exc}") from None
+        return _empty(result, str(exc), t0)
+    is_tpose = "tpos" in str(rest_file).lower()
+    clips, feats = [], []
+    for f, motion in motions.items():
+        if is_tpose and f == rest_file:
+            continue  # a dedicated T-pose file conditions the model but is not a motion (G.2)
+        try:
+            for k, (a, b) in enumerate(split_ranges(motion.n_frames)):
+                if b - a < 2:
+                    result.skipped.append((rel(f), f"slice [{a}, {b}) has fewer than 2 frames"))
+                    continue
+                canon, pos = canonicalize_with_positions(motion.slice(a, b), character.rest)
+                x = _features(canon, pos, character)
+                stem = f"{job.name}_{f.stem}_{k}"
+                save_npy(cdir / "clips" / f"{stem}.npy", x.astype(np.float32))
+                if job.keep_bvh:
+                    save_bvh(canon, cdir / "clips" / f"{stem}.bvh")
+                _count_write()
+                clips.append(ClipRecord(stem, len(x), rel(f), (a, b), motion.frame_time))
+                feats.append(x)
+        except SkeletonMismatchError as exc:
+            if job.strict:
+                raise PreprocessError(str(exc)) from None
+            result.skipped.append((rel(f), f"joints differ from the rest clip {rel(rest_file)}"))
+    if not clips:
+        shutil.rmtree(cdir, ignore_errors=True)
+        return _empty(result, "every clip was skipped", t0)
+    rest_motion = motions[rest_file]
+    if rest_motion.n_frames < 2:  # features need two frames; a still pose repeats itself
+        rest_motion = rest_motion.replace(rotations=np.repeat(rest_motion.rotations, 2, 0),
+                                          translations=np.repeat(rest_motion.translations, 2, 0))
+    rest_features = character.features(rest_motion)[0]
+    mean, std = pooled_stats(feats)
+    skel = character.canonical(rest_motion).skeleton
+    record = CharacterRecord(
+        name=job.name, group=job.group, joint_names=list(skel.names),
+        clean_names=[clean_joint_name(n) for n in skel.names],
+        face_joints=list(character.rest.face_joints), foot_joints=list(character.rest.foot_joints),
+        kinematic_chains=skel.kinematic_chains(), scale=character.rest.scale,
+        ground=character.rest.ground, yaw_deg=character.rest.yaw_deg,
+        rest_source=rel(rest_file), clips=clips, input_hash=digest,
+        arrays={
+            "parents": skel.parents, "offsets": skel.offsets,
+            "rest_features": rest_features.astype(np.float32),
+            "relations": skel.relations().astype(np.int8),
+            "distances": skel.distances().astype(np.int8),
+            "mean": mean.astype(np.float32), "std": std.astype(np.float32),
+        },
+    )
+    write_character(job.out_dir, record)
+    result.clips, result.frames = len(clips), sum(c.n_frames for c in clips)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+_WRITES = [0]
+
+
+def _count_write() -> None:
+    """Test hook: ``NMB_DEBUG_KILL_AFTER_WRITES=N`` SIGKILLs this process after N clip writes,
+    to prove that an interrupted run resumes to the same cache."""
+    _WRITES[0] += 1
+    limit = int(os.environ.get(_KILL_ENV, "0") or 0)
+    if limit and _WRITES[0] >= limit:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _features(canon, positions, character: Character) -> np.ndarray:
+    r = character.rest
+    return extract_features(positions, canon.rotations, canon.parents, list(r.face_joints),
+                            list(r.foot_joints), yaw_deg=r.yaw_deg)
+
+
+def _empty(result: CharacterResult, reason: str, t0: float) -> CharacterResult:
+    result.status, result.reason = "empty", reason
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+# --- the whole run ---------------------------------------------------------------------------------
+def preprocess(
+    raw_dir: str | Path,
+    out_dir: str | Path,
+    *,
+    workers: int = 1,
+    strict: bool = False,
+    subset: str = "all",
+    embedder: str = "minilm",
+    character: str | None = None,
+    face_joints: list[str] | tuple[str, ...] | None = None,
+    keep_bvh: bool = True,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Summary:
+    """Build or complete the cache ``out_dir`` from ``raw_dir``; see the module docstring."""
+    t0 = time.perf_counter()
+    raw_dir, out_dir = Path(raw_dir).expanduser().resolve(), Path(out_dir).expanduser()
+    select_subset([], {}, subset)  # a bad option fails before any work
+    found = find_characters(raw_dir, character)
+    groups = dataset_groups(raw_dir)
+    names = select_subset(list(found), groups, subset)
+    if not names:
+        raise PreprocessError(f"{raw_dir}: no character of subset {subset!r}")
+    emb = make_embedder(embedder)
+    settings = settings_for(embedder, emb.dim)
+    old_manifest = _check_out_dir(out_dir, settings, overwrite)
+    tables = tuple(str(p) for p in [raw_dir / DATASET_FACE_TABLE] if p.exists())
+    jobs = [_Job(n, found[n], raw_dir, out_dir, settings, groups.get(n, "unknown"), tables,
+                 tuple(face_joints) if face_joints else None, keep_bvh, strict) for n in names]
+    t_jobs = time.perf_counter()
+    results = _run_jobs(jobs, workers, progress)
+    t_jobs = time.perf_counter() - t_jobs
+    good = {r.name: r.input_hash for r in results if r.status in ("done", "up to date")}
+    if strict and len(good) < len(results):
+        bad = [r for r in results if r.name not in good]
+        raise PreprocessError(f"{bad[0].name}: no usable clip ({bad[0].reason})")
+    names_changed = _update_name_embeddings(out_dir, list(good), emb)
+    changed = names_changed or any(r.status == "done" for r in results) or (
+        old_manifest is None or old_manifest.get("characters") != good)
+    manifest = {
+        "format": CACHE_FORMAT, "version": CACHE_VERSION, "code_version": __version__,
+        "settings": settings, "raw_dir": str(raw_dir), "subset": subset,
+        "inputs_hash": hashlib.sha256(json.dumps(good, sort_keys=True).encode()).hexdigest()[:32],
+        "characters": good,
+        "skipped": [[r.name, p, why] for r in results for p, why in r.skipped],
+        "empty_characters": {r.name: r.reason for r in results if r.name not in good},
+        "complete": True,
+    }
+    if changed or old_manifest is None or {k: v for k, v in old_manifest.items()
+                                           if k != "created"} != manifest:
+        manifest["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+        atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+    return Summary(out_dir, results, time.perf_counter() - t0, changed, t_jobs)
+
+
+def _check_out_dir(out_dir: Path, settings: dict, overwrite: bool) -> dict | None:
+    path = out_dir / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        old = json.loads(path.read_text())
+    except ValueError:
+        old = None
+    if old is None or old.get("settings") != settings:
+        if not overwrite:
+            have = (old or {}).get("settings")
+            diff = sorted(k for k in settings if (have or {}).get(k) != settings[k])
+            raise PreprocessError(
+                f"{out_dir}: holds a cache made with other settings ({', '.join(diff)} differ); "
+                "choose another out_dir or pass overwrite=true to rebuild it")
+        shutil.rmtree(out_dir / "characters", ignore_errors=True)
+        (out_dir / NAMES_FILE).unlink(missing_ok=True)
+        path.unlink()
+        return None
+    return old
+
+
+def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[CharacterResult]:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("preprocess {task.fields[name]:<18}"), BarColumn(),
+                   MofNCompleteColumn(), TimeElapsedColumn(), disable=not progress, transient=True)
+    results: list[CharacterResult] = []
+    with bar:
+        task = bar.add_task("chars", total=len(jobs), name="")
+        if workers <= 1 or len(jobs) == 1:
+            for job in jobs:
+                bar.update(task, name=job.name)
+                results.append(process_character(job))
+                bar.advance(task)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(process_character, j): j.name for j in jobs}
+                for fut in as_completed(futures):
+                    results.append(fut.result())
+                    bar.update(task, name=futures[fut])
+                    bar.advance(task)
+    order = {j.name: i for i, j in enumerate(jobs)}
+    return sorted(results, key=lambda r: order[r.name])
+
+
+def _update_name_embeddings(out_dir: Path, characters: list[str], emb) -> bool:
+    """Embed every cleaned name not yet in ``names.npz``; True when the file changed."""
+    wanted = sorted({n for c in characters for n in read_character(out_dir, c).clean_names})
+    have: dict[str, np.ndarray] = {}
+    path = out_dir / NAMES_FILE
+    if path.exists():
+        try:
+            with np.load(path) as z:
+                if str(z["embedder"]) == emb.name:
+                    have = dict(zip((str(k) for k in z["names"]), z["vectors"], strict=True))
+        except (OSError, KeyError, ValueError):
+            have = {}
+    missing = [n for n in wanted if n not in have]
+    if not missing and path.exists() and set(have) == set(wanted):
+        return False
+    if missing:
+        have.update(zip(missing, emb.embed(missing), strict=True))
+    keys = sorted(set(wanted))
+    save_npz(path, names=np.array(keys), vectors=np.stack([have[k] for k in keys]).astype(
+        np.float32) if keys else np.zeros((0, emb.dim), np.float32), embedder=np.array(emb.name))
+    return True

@@ -1,0 +1,75 @@
+"""Character-balanced sampling and joint-count bucketing, both aware of distributed ranks.
+
+Every character gets the same total weight, split evenly over its clips (spec D.5), and every
+clip can be drawn (the reference's sampler never drew its longest clips). Each rank draws its
+own share with a generator seeded from (seed, epoch, rank), so DDP needs no wrapper: the
+trainer runs with ``use_distributed_sampler=False``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+from torch.utils.data import Sampler
+
+
+def balanced_weights(characters: list[str]) -> torch.Tensor:
+    counts: dict[str, int] = {}
+    for c in characters:
+        counts[c] = counts.get(c, 0) + 1
+    n_chars = len(counts)
+    return torch.tensor([1.0 / (n_chars * counts[c]) for c in characters], dtype=torch.double)
+
+
+class BalancedSampler(Sampler[int]):
+    """Weighted sampling with replacement; ``len(dataset)`` draws per epoch in total."""
+
+    def __init__(self, characters: list[str], seed: int = 0, rank: int = 0, world_size: int = 1,
+                 balanced: bool = True):
+        self.weights = (balanced_weights(characters) if balanced
+                        else torch.ones(len(characters), dtype=torch.double))
+        self.seed, self.rank, self.world_size = seed, rank, world_size
+        self.epoch = 0
+        self.num_samples = max(1, len(characters) // world_size)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return self.num_samples
+
+    def __iter__(self) -> Iterator[int]:
+        g = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch * 7919 + self.rank)
+        idx = torch.multinomial(self.weights, self.num_samples, replacement=True, generator=g)
+        self.epoch += 1
+        return iter(idx.tolist())
+
+
+class BucketBatchSampler(Sampler[list[int]]):
+    """Groups drawn indices into batches of similar joint counts (less padding per batch):
+    sort each pool of ``pool`` batches by joint count, cut, and shuffle the batches."""
+
+    def __init__(self, sampler: Sampler[int], n_joints: list[int], batch_size: int,
+                 pool: int = 50, drop_last: bool = True, seed: int = 0):
+        self.sampler, self.n_joints = sampler, n_joints
+        self.batch_size, self.pool, self.drop_last, self.seed = batch_size, pool, drop_last, seed
+        self._epoch = 0
+
+    def __len__(self) -> int:
+        n = len(self.sampler)  # type: ignore[arg-type]
+        return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
+
+    def __iter__(self) -> Iterator[list[int]]:
+        g = torch.Generator().manual_seed(self.seed + self._epoch)
+        self._epoch += 1
+        indices = list(self.sampler)
+        chunk = self.batch_size * self.pool
+        batches: list[list[int]] = []
+        for s in range(0, len(indices), chunk):
+            part = sorted(indices[s:s + chunk], key=lambda i: self.n_joints[i])
+            batches += [part[k:k + self.batch_size] for k in range(0, len(part), self.batch_size)]
+        if self.drop_last:
+            batches = [b for b in batches if len(b) == self.batch_size]
+        for k in torch.randperm(len(batches), generator=g).tolist():
+            yield batches[k]

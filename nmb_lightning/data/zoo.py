@@ -1,0 +1,42 @@
+"""The embedded default data: the procedural creature zoo, generated once into the data folder."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+ZOO_MARKER = "zoo.json"
+
+
+def zoo_raw_dir(data_dir: Path, seed: int = 0) -> Path:
+    return Path(data_dir).expanduser() / "zoo" / f"seed_{seed}"
+
+
+def ensure_zoo(data_dir: Path, seed: int = 0) -> Path:
+    """The zoo's raw BVH folder, generated on first use.
+
+    It is generated into a temporary sibling and renamed into place, so an interrupted
+    generation never leaves a partial zoo that looks complete.
+    """
+    from ..motion.synthetic import generate_zoo
+
+    target = zoo_raw_dir(data_dir, seed)
+    marker = target / ZOO_MARKER
+    if marker.exists():
+        try:
+            json.loads(marker.read_text())
+            return target
+        except ValueError:
+            shutil.rmtree(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        generate_zoo(tmp, seed=seed)
+        if target.exists():
+            shutil.rmtree(target)
+        tmp.rename(target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return target
