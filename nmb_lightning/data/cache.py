@@ -155,7 +155,8 @@ def open_cache(root: str | Path, expect: dict | None = None) -> MotionCache:
     try:
         manifest = json.loads(path.read_text())
     except ValueError as exc:
-        raise CacheError(f"{path}: unreadable manifest ({exc}); {rebuild_hint(None, root)}") from None
+        hint = rebuild_hint(None, root)
+        raise CacheError(f"{path}: unreadable manifest ({exc}); {hint}") from None
     if manifest.get("format") != CACHE_FORMAT or manifest.get("version") != CACHE_VERSION:
         raise CacheError(f"{root}: cache format {manifest.get('format')} v"
                          f"{manifest.get('version')} is not v{CACHE_VERSION} (made by "

@@ -102,7 +102,8 @@ def make_embedder(kind: str) -> NameEmbedder:
     try:
         return EMBEDDERS[kind]()
     except KeyError:
-        raise ValueError(f"unknown name embedder {kind!r} (choose {', '.join(EMBEDDERS)})") from None
+        choices = ", ".join(EMBEDDERS)
+        raise ValueError(f"unknown name embedder {kind!r} (choose {choices})") from None
 
 
 @lru_cache(maxsize=2)

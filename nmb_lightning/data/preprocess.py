@@ -317,7 +317,7 @@ def _empty(result: CharacterResult, reason: str, t0: float) -> CharacterResult:
     return result
 
 
-# --- the whole run ---------------------------------------------------------------------------------
+# --- the whole run -------------------------------------------------------------------------------
 def preprocess(
     raw_dir: str | Path,
     out_dir: str | Path,

@@ -7,7 +7,6 @@ Both walk the tree one *depth level* at a time, so the Python loop runs tree-dep
 from __future__ import annotations
 
 from functools import lru_cache
-
 from typing import TYPE_CHECKING
 
 import numpy as np
