@@ -1,0 +1,5 @@
+# @package _global_
+# Feature ablation: +ablation=none
+model:
+  net:
+    ablation: none

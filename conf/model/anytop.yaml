@@ -1,0 +1,6 @@
+# The AnyTop baseline: the decoder alone, no semantic encoder or modulation.
+defaults:
+  - nmb
+  - _self_
+net:
+  kind: anytop

@@ -1,0 +1,31 @@
+# Neural Motion Blending: semantic encoder + stochastic decoder (defaults = the released code).
+_target_: nmb_lightning.lit.NMBLitModule
+net:
+  _target_: nmb_lightning.model.build_model
+  name_dim: ???            # filled from the data (the name embedder's dimension)
+  kind: nmb
+  d: 128
+  layers: 4
+  heads: 4
+  ffn: 1024
+  dropout: 0.1
+  modulation: inside       # inside (code) | after (paper: after each layer)
+  head_depth: 2            # projection head after GAP (0 = the paper's plain GAP)
+  ablation: none           # none | wo_rot | wo_vel (feature slots removed from the input)
+  ablation_target: encoder # encoder | both
+  bias_form: key_i         # key_i (reference) | standard
+  shared_tables: null      # null: per layer for nmb, shared for anytop
+optimizer:
+  _target_: torch.optim.AdamW
+  _partial_: true
+  lr: 1.0e-4
+  weight_decay: 0.0
+scheduler:
+  _target_: torch.optim.lr_scheduler.StepLR
+  _partial_: true
+  step_size: 10000
+  gamma: 0.99
+diffusion_steps: 100
+lambda_rot: 1.0
+nan_policy: skip           # skip | stop
+compile: false

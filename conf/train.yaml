@@ -1,0 +1,26 @@
+# python -m nmb_lightning.train [group=option ...] [key=value ...]
+defaults:
+  - paths: default
+  - data: zoo
+  - model: nmb
+  - trainer: cpu
+  - logger: csv
+  - callbacks: default
+  - experiment: quickstart
+  - debug: null
+  - _self_
+
+task_name: train
+seed: 42
+ckpt_path: null        # resume: a checkpoint path (e.g. <run>/checkpoints/last.ckpt)
+deterministic: false   # torch deterministic algorithms (CPU runs then repeat exactly)
+debug_errors: false    # show tracebacks for user errors
+
+hydra:
+  run:
+    dir: ${paths.log_dir}/${task_name}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: ${paths.log_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

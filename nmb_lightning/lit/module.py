@@ -1,0 +1,81 @@
+"""The LightningModule: x0-predicting diffusion training of the semantic autoencoder (spec D)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import lightning as L
+import torch
+
+from ..data.collate import MotionBatch
+from ..diffusion import NoiseSchedule, diffusion_loss
+from ..model import MotionAutoencoder
+
+
+def batch_condition(batch: MotionBatch) -> dict:
+    """The skeleton conditions the networks read, from a batch."""
+    return {"rest": batch.rest, "names": batch.names, "relations": batch.relations,
+            "distances": batch.distances, "joint_mask": batch.joint_mask,
+            "temporal_mask": batch.temporal_mask, "crop_start": batch.crop_start}
+
+
+class NMBLitModule(L.LightningModule):
+    """Trains encoder and decoder jointly: x_t = q(x0, t), z = E(x0), loss(D(x_t, t, z), x0).
+
+    ``optimizer`` / ``scheduler`` are partials (Hydra ``_partial_: true``); the scheduler is
+    stepped every iteration (StepLR(10k, 0.99) by default, spec D.4). On a non-finite loss the
+    step is skipped (``nan_policy="skip"``) or the run stops (``"stop"``), naming the clips.
+    """
+
+    def __init__(self, net: MotionAutoencoder, optimizer: Callable,
+                 scheduler: Callable | None = None, diffusion_steps: int = 100, lambda_rot: float = 1.0, nan_policy: str = "skip",
+                 compile: bool = False):
+        super().__init__()
+        if nan_policy not in ("skip", "stop"):
+            raise ValueError(f"nan_policy must be 'skip' or 'stop', got {nan_policy!r}")
+        self.save_hyperparameters(ignore=["net"], logger=False)
+        self.net = torch.compile(net) if compile else net
+        self.schedule = NoiseSchedule.cosine(diffusion_steps)
+        self.lambda_rot = lambda_rot
+
+    def _loss(self, batch: MotionBatch, generator: torch.Generator | None = None
+              ) -> dict[str, torch.Tensor]:
+        x0 = batch.motion
+        n = len(batch)
+        dev = x0.device
+        t = torch.randint(0, self.schedule.num_steps, (n,), device=dev, generator=generator)
+        noise = torch.randn(x0.shape, device=dev, generator=generator, dtype=x0.dtype)
+        x_t = self.schedule.q_sample(x0, t, noise)
+        cond = batch_condition(batch)
+        z = self.net.encode(x0, cond)
+        x0_hat = self.net(x_t, t, cond, z)
+        return diffusion_loss(x0, x0_hat, batch.mean, batch.std, batch.frame_mask,
+                              batch.joint_mask, self.lambda_rot)
+
+    def training_step(self, batch: MotionBatch, batch_idx: int):
+        losses = self._loss(batch)
+        if not torch.isfinite(losses["loss"]):
+            msg = (f"non-finite loss at step {self.global_step} on clips "
+                   f"{', '.join(batch.clips)}")
+            if self.hparams.nan_policy == "stop":
+                raise FloatingPointError(msg)
+            self.print(f"warning: {msg}; step skipped")
+            return None
+        for k, v in losses.items():
+            self.log(f"train/{k}", v, prog_bar=k == "loss", batch_size=len(batch))
+        self.log("train/lr", self.optimizers().param_groups[0]["lr"], batch_size=len(batch))
+        return losses["loss"]
+
+    def validation_step(self, batch: MotionBatch, batch_idx: int) -> None:
+        # Same noise and timesteps at every validation, so the curve measures the model only.
+        g = torch.Generator(device=batch.motion.device).manual_seed(1000 + batch_idx)
+        losses = self._loss(batch, g)
+        for k, v in losses.items():
+            self.log(f"val/{k}", v, prog_bar=k == "loss", batch_size=len(batch), sync_dist=True)
+
+    def configure_optimizers(self):
+        opt = self.hparams.optimizer(params=self.parameters())
+        if self.hparams.scheduler is None:
+            return opt
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": self.hparams.scheduler(opt),
+                                                   "interval": "step"}}

@@ -1,0 +1,65 @@
+"""The spatio-temporal transformer layer (spec C.4) and the semantic modulation (C.8)."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .attention import RelationTables, SpatialAttention, TemporalAttention
+
+
+class SemanticModulation(nn.Module):
+    """Δ = Dropout(W_out(φ(z) ⊙ σ(MLP([h; z])))) with MLP = Linear(2d→d) → LN → GELU → Linear."""
+
+    def __init__(self, d: int, dropout: float = 0.1):
+        super().__init__()
+        self.gate = nn.Sequential(nn.Linear(2 * d, d), nn.LayerNorm(d), nn.GELU(), nn.Linear(d, d))
+        self.value = nn.Linear(d, d)
+        self.out = nn.Linear(d, d)
+        self.drop = nn.Dropout(dropout)
+
+    def forward(self, h: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """h (B, T, J, d); z (B, T, d), one code per frame, broadcast over joints."""
+        zj = z[:, :, None, :].expand_as(h)
+        g = torch.sigmoid(self.gate(torch.cat([h, zj], dim=-1)))
+        return self.drop(self.out(self.value(zj) * g))
+
+
+class STTLayer(nn.Module):
+    """Post-LN layer: [+ timestep] → spatial → temporal → [modulation] → FFN.
+
+    ``timestep``: add a per-layer projection of the diffusion-step embedding first.
+    ``modulation``: ``None`` (encoder, AnyTop), ``"inside"`` (reference code: after temporal
+    attention) or ``"after"`` (paper: after the FFN).
+    """
+
+    def __init__(self, d: int = 128, heads: int = 4, ffn: int = 1024, dropout: float = 0.1,
+                 timestep: bool = False, modulation: str | None = None,
+                 bias_form: str = "key_i", tables: RelationTables | None = None):
+        super().__init__()
+        if modulation not in (None, "inside", "after"):
+            raise ValueError(f"modulation must be None, 'inside' or 'after', got {modulation!r}")
+        self.time = nn.Linear(d, d) if timestep else None
+        self.spatial = SpatialAttention(d, heads, dropout, bias_form, tables)
+        self.temporal = TemporalAttention(d, heads, dropout)
+        self.norm_s, self.norm_t, self.norm_f = nn.LayerNorm(d), nn.LayerNorm(d), nn.LayerNorm(d)
+        self.placement = modulation
+        if modulation:
+            self.modulation = SemanticModulation(d, dropout)
+            self.norm_m = nn.LayerNorm(d)
+        self.ffn = nn.Sequential(nn.Linear(d, ffn), nn.GELU(), nn.Dropout(dropout),
+                                 nn.Linear(ffn, d), nn.Dropout(dropout))
+
+    def forward(self, h: torch.Tensor, cond: dict, temb: torch.Tensor | None = None,
+                z: torch.Tensor | None = None) -> torch.Tensor:
+        if self.time is not None:
+            h = h + self.time(temb)[:, None, None, :]
+        h = self.norm_s(h + self.spatial(h, cond["distances"], cond["relations"],
+                                         cond["joint_mask"]))
+        h = self.norm_t(h + self.temporal(h, cond["temporal_mask"]))
+        if self.placement == "inside":
+            h = self.norm_m(h + self.modulation(h, z))
+        h = self.norm_f(h + self.ffn(h))
+        if self.placement == "after":
+            h = self.norm_m(h + self.modulation(h, z))
+        return h

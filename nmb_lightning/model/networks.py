@@ -1,0 +1,137 @@
+"""Semantic encoder (spec C.7), stochastic decoder (C.8), and the autoencoder that pairs them.
+
+Tensors are (B, T, J, 13) for motion; ``cond`` is a dict of the skeleton conditions from a
+:class:`~nmb_lightning.data.collate.MotionBatch`: rest, names, relations, distances,
+joint_mask, temporal_mask, crop_start.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .attention import RelationTables
+from .embedding import EnrichmentBlock, sinusoidal
+from .layers import STTLayer
+
+ABLATION_SLOTS = {
+    "none": list(range(13)),
+    "wo_rot": [0, 1, 2, 9, 10, 11, 12],  # without the 6D rotation slots 3:9
+    "wo_vel": [0, 1, 2, 3, 4, 5, 6, 7, 8, 12],  # without the velocity slots 9:12
+}
+
+
+def ablation_slots(name: str) -> list[int]:
+    try:
+        return ABLATION_SLOTS[name]
+    except KeyError:
+        raise ValueError(f"unknown feature ablation {name!r} (choose "
+                         f"{', '.join(ABLATION_SLOTS)})") from None
+
+
+def _layers(n: int, shared_tables: bool, d: int, heads: int, **kw) -> nn.ModuleList:
+    tables = RelationTables(d, heads) if shared_tables else None
+    return nn.ModuleList(STTLayer(d, heads, tables=tables, **kw) for _ in range(n))
+
+
+class SemanticEncoder(nn.Module):
+    """Enrichment + L STT layers + masked mean over real joints + projection head: one d-dim
+    code per frame, the rest-pose token included (B, T+1, d)."""
+
+    def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
+                 ffn: int = 1024, dropout: float = 0.1, head_depth: int = 2,
+                 slots: list[int] | None = None, bias_form: str = "key_i",
+                 shared_tables: bool = False):
+        super().__init__()
+        self.embed = EnrichmentBlock(d, name_dim, slots=slots)
+        self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
+                              bias_form=bias_form)
+        head: list[nn.Module] = []
+        for k in range(head_depth):
+            head.append(nn.Linear(d, d))
+            if k < head_depth - 1:
+                head += [nn.GELU(), nn.Dropout(dropout)]
+        self.head = nn.Sequential(*head)
+
+    def forward(self, x0: torch.Tensor, cond: dict) -> torch.Tensor:
+        # Codes use clip-local positions: the encoder sees each clip from its own frame 1.
+        h = self.embed(x0, cond["rest"], cond["names"], torch.zeros_like(cond["crop_start"]))
+        for layer in self.layers:
+            h = layer(h, cond)
+        w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
+        pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
+        return self.head(pooled)
+
+
+class StochasticDecoder(nn.Module):
+    """Enrichment on x_t + L decoder layers (timestep embedding, optional semantic modulation)
+    + root/joint output heads → x̂0 (B, T, J, 13)."""
+
+    def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
+                 ffn: int = 1024, dropout: float = 0.1, modulation: str | None = "inside",
+                 slots: list[int] | None = None, bias_form: str = "key_i",
+                 shared_tables: bool = False, n_features: int = 13):
+        super().__init__()
+        self.d = d
+        self.embed = EnrichmentBlock(d, name_dim, slots=slots)
+        self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
+                              timestep=True, modulation=modulation, bias_form=bias_form)
+        self.root_head = nn.Linear(d, n_features)
+        self.joint_head = nn.Linear(d, n_features)
+        self.modulated = modulation is not None
+
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor, cond: dict,
+                z: torch.Tensor | None = None) -> torch.Tensor:
+        if self.modulated and z is None:
+            raise ValueError("this decoder is conditioned: pass the semantic codes z")
+        h = self.embed(x_t, cond["rest"], cond["names"], cond["crop_start"])
+        temb = sinusoidal(t, self.d)
+        for layer in self.layers:
+            h = layer(h, cond, temb, z)
+        h = h[:, 1:]  # drop the rest-pose token
+        return torch.cat([self.root_head(h[:, :, :1]), self.joint_head(h[:, :, 1:])], dim=2)
+
+
+class MotionAutoencoder(nn.Module):
+    """NMB: semantic encoder + stochastic decoder. With ``encoder=None`` it is the AnyTop
+    baseline (an unconditioned decoder from the same blocks)."""
+
+    def __init__(self, decoder: StochasticDecoder, encoder: SemanticEncoder | None = None):
+        super().__init__()
+        if (encoder is None) == decoder.modulated:
+            raise ValueError("a modulated decoder needs an encoder and an unmodulated one none")
+        self.encoder, self.decoder = encoder, decoder
+
+    def encode(self, x0: torch.Tensor, cond: dict) -> torch.Tensor | None:
+        return None if self.encoder is None else self.encoder(x0, cond)
+
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor, cond: dict,
+                z: torch.Tensor | None = None) -> torch.Tensor:
+        return self.decoder(x_t, t, cond, z)
+
+
+def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4, heads: int = 4,
+                ffn: int = 1024, dropout: float = 0.1, modulation: str = "inside",
+                head_depth: int = 2, ablation: str = "none", ablation_target: str = "encoder",
+                bias_form: str = "key_i", shared_tables: bool | None = None) -> MotionAutoencoder:
+    """The model from plain config values (Hydra calls this).
+
+    kind: ``nmb`` or ``anytop``. ablation: ``none``/``wo_rot``/``wo_vel`` removes feature slots
+    from the encoder's input (``ablation_target="both"``: from the decoder's input too).
+    shared_tables: relation tables shared by all layers (AnyTop) or per layer (NMB, default).
+    """
+    if kind not in ("nmb", "anytop"):
+        raise ValueError(f"unknown model kind {kind!r} (choose nmb or anytop)")
+    if ablation_target not in ("encoder", "both"):
+        raise ValueError(f"ablation_target must be 'encoder' or 'both', got {ablation_target!r}")
+    slots = ablation_slots(ablation)
+    shared = (kind == "anytop") if shared_tables is None else shared_tables
+    common = dict(d=d, layers=layers, heads=heads, ffn=ffn, dropout=dropout, bias_form=bias_form,
+                  shared_tables=shared)
+    dec_slots = slots if ablation_target == "both" else None
+    if kind == "anytop":
+        return MotionAutoencoder(StochasticDecoder(name_dim, modulation=None, slots=dec_slots,
+                                                   **common))
+    return MotionAutoencoder(
+        StochasticDecoder(name_dim, modulation=modulation, slots=dec_slots, **common),
+        SemanticEncoder(name_dim, head_depth=head_depth, slots=slots, **common))

@@ -1,0 +1,80 @@
+"""``python -m nmb_lightning.train``: train NMB (or the AnyTop baseline) with Hydra configs.
+
+With no arguments it runs the ``quickstart`` experiment on the procedural zoo. Returns the
+final validation loss, so Hydra sweepers can optimise it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from .cli import CONFIG_DIR, run_user_task
+
+os.environ.setdefault("WANDB_MODE", "offline")  # no account needed; `wandb sync` later
+
+
+def _instantiate_all(cfg: DictConfig | None) -> list:
+    from hydra.utils import instantiate
+
+    return [instantiate(c) for c in (cfg or {}).values() if c is not None and "_target_" in c]
+
+
+def train(cfg: DictConfig) -> dict[str, float]:
+    import lightning as L
+    from hydra.utils import instantiate
+
+    from .lit.checkpoint_io import AtomicCheckpointIO
+
+    L.seed_everything(cfg.seed, workers=True)
+    datamodule = instantiate(cfg.data)
+    datamodule.prepare_data()
+    datamodule.setup("fit")
+    with open_dict(cfg):
+        cfg.model.net.name_dim = datamodule.embedding_dim  # the data decides, never hard-coded
+    module = instantiate(cfg.model)
+    loggers = _instantiate_all(cfg.get("logger"))
+    trainer = instantiate(cfg.trainer, callbacks=_instantiate_all(cfg.get("callbacks")),
+                          logger=loggers or False, plugins=[AtomicCheckpointIO()])
+    out = Path(cfg.paths.output_dir)
+    OmegaConf.save(cfg, out / "config.yaml", resolve=True)
+    try:
+        trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+    finally:
+        for lg in loggers:
+            if type(lg).__name__ == "WandbLogger":
+                import wandb
+
+                wandb.finish()
+    metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
+    if trainer.is_global_zero:
+        print(f"\nrun directory: {out}")
+        ckpt = out / "checkpoints" / "last.ckpt"
+        if ckpt.exists():
+            print(f"checkpoint:    {ckpt}")
+        print(f"config:        {out / 'config.yaml'}")
+        if "val/loss" in metrics:
+            print(f"final val/loss: {metrics['val/loss']:.4f}")
+    return metrics
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
+def main(cfg: DictConfig) -> float | None:
+    result: dict = {}
+
+    def task() -> int:
+        result.update(train(cfg))
+        return 0
+
+    code = run_user_task(task, debug=bool(cfg.get("debug_errors")))
+    if code:
+        sys.exit(code)
+    return result.get("val/loss")
+
+
+if __name__ == "__main__":
+    main()
