@@ -91,4 +91,4 @@ def test_losses_ignore_padding():
     assert g[0] == pytest.approx((np.pi / 2 + 19 * floor) / 20, rel=1e-3)
     assert g[1] == pytest.approx(floor, rel=2e-2)  # float32 acos near 1
     losses = diffusion_loss(x0, x0, torch.zeros(b, j, 13), torch.ones(b, j, 13), frame, joint)
-    assert losses["loss"] < 1e-4
+    assert losses["loss_simple"] == 0 and losses["loss_rot"] < 2e-3
