@@ -59,20 +59,24 @@ class MotionDataset(Dataset):
     def n_joints(self, index: int) -> int:
         return len(self._static[self.clips[index].character]["parents"])
 
-    def __getitem__(self, index: int) -> dict:
+    def __getitem__(self, index: int | tuple[int, int]) -> dict:
+        """``index`` or ``(index, seed)``: with a seed (from the sampler) the crop and the
+        augmentation are a pure function of it."""
+        index, seed = index if isinstance(index, tuple) else (index, None)
+        g = torch.Generator().manual_seed(seed) if seed is not None else None
         ref = self.clips[index]
         x = (self._data[(ref.character, ref.stem)] if self._data is not None
              else self.cache.load_clip(ref.character, ref.stem))
         start = 0
         if self.random_crop and len(x) > self.crop:
-            start = int(torch.randint(0, len(x) - self.crop + 1, ()).item())
+            start = int(torch.randint(0, len(x) - self.crop + 1, (), generator=g).item())
         st = self._static[ref.character]
         sample = {"motion": x[start:start + self.crop], "rest": st["rest"], "names": st["names"],
                   "mean": st["mean"], "std": st["std"], "parents": st["parents"],
                   "relations": st["relations"], "distances": st["distances"],
                   "chains": st["chains"]}
-        if self.augment > 0 and torch.rand(()).item() < self.augment:
-            rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, ()).item()))
+        if self.augment > 0 and torch.rand((), generator=g).item() < self.augment:
+            rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (), generator=g).item()))
             if rng.random() < 0.5:
                 sample = remove_joints(sample, rng, snake=st["snake"])
             else:

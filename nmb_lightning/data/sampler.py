@@ -3,7 +3,9 @@
 Every character gets the same total weight, split evenly over its clips (spec D.5), and every
 clip can be drawn (the reference's sampler never drew its longest clips). Each rank draws its
 own share with a generator seeded from (seed, epoch, rank), so DDP needs no wrapper: the
-trainer runs with ``use_distributed_sampler=False``.
+trainer runs with ``use_distributed_sampler=False``. Each drawn index comes with a per-item seed
+for the dataset's random crop and augmentation, so a batch is a pure function of (seed, epoch,
+position): resumed runs and any number of workers see exactly the same data.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ def balanced_weights(characters: list[str]) -> torch.Tensor:
     return torch.tensor([1.0 / (n_chars * counts[c]) for c in characters], dtype=torch.double)
 
 
-class BalancedSampler(Sampler[int]):
-    """Weighted sampling with replacement; ``len(dataset)`` draws per epoch in total."""
+class BalancedSampler(Sampler[tuple[int, int]]):
+    """Weighted sampling with replacement; ``len(dataset)`` draws per epoch in total.
+    Yields ``(index, item_seed)``; Lightning calls :meth:`set_epoch` every epoch."""
 
     def __init__(self, characters: list[str], seed: int = 0, rank: int = 0, world_size: int = 1,
                  balanced: bool = True):
@@ -39,14 +42,14 @@ class BalancedSampler(Sampler[int]):
     def __len__(self) -> int:
         return self.num_samples
 
-    def __iter__(self) -> Iterator[int]:
+    def __iter__(self) -> Iterator[tuple[int, int]]:
         g = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch * 7919 + self.rank)
         idx = torch.multinomial(self.weights, self.num_samples, replacement=True, generator=g)
-        self.epoch += 1
-        return iter(idx.tolist())
+        seeds = torch.randint(0, 2**31 - 1, (self.num_samples,), generator=g)
+        return iter(zip(idx.tolist(), seeds.tolist(), strict=True))
 
 
-class BucketBatchSampler(Sampler[list[int]]):
+class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
     """Groups drawn indices into batches of similar joint counts (less padding per batch):
     sort each pool of ``pool`` batches by joint count, cut, and shuffle the batches."""
 
@@ -56,18 +59,22 @@ class BucketBatchSampler(Sampler[list[int]]):
         self.batch_size, self.pool, self.drop_last, self.seed = batch_size, pool, drop_last, seed
         self._epoch = 0
 
+    def set_epoch(self, epoch: int) -> None:
+        self._epoch = epoch
+        if hasattr(self.sampler, "set_epoch"):
+            self.sampler.set_epoch(epoch)
+
     def __len__(self) -> int:
         n = len(self.sampler)  # type: ignore[arg-type]
         return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
 
-    def __iter__(self) -> Iterator[list[int]]:
+    def __iter__(self) -> Iterator[list[tuple[int, int]]]:
         g = torch.Generator().manual_seed(self.seed + self._epoch)
-        self._epoch += 1
         indices = list(self.sampler)
         chunk = self.batch_size * self.pool
-        batches: list[list[int]] = []
+        batches: list[list[tuple[int, int]]] = []
         for s in range(0, len(indices), chunk):
-            part = sorted(indices[s:s + chunk], key=lambda i: self.n_joints[i])
+            part = sorted(indices[s:s + chunk], key=lambda i: self.n_joints[i[0]])
             batches += [part[k:k + self.batch_size] for k in range(0, len(part), self.batch_size)]
         if self.drop_last:
             batches = [b for b in batches if len(b) == self.batch_size]

@@ -12,6 +12,29 @@ from ..diffusion import NoiseSchedule, diffusion_loss
 from ..model import MotionAutoencoder
 
 
+def _rng_states() -> dict:
+    import random
+
+    import numpy as np
+
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    # plain tensors and numbers, so checkpoints load with torch.load(weights_only=True)
+    return {"torch": torch.get_rng_state(), "numpy": (kind, torch.from_numpy(keys.copy()), pos,
+                                                      has_gauss, cached),
+            "python": random.getstate()}
+
+
+def _set_rng_states(states: dict) -> None:
+    import random
+
+    import numpy as np
+
+    torch.set_rng_state(states["torch"])
+    kind, keys, pos, has_gauss, cached = states["numpy"]
+    np.random.set_state((kind, keys.numpy(), pos, has_gauss, cached))
+    random.setstate(states["python"])
+
+
 def batch_condition(batch: MotionBatch) -> dict:
     """The skeleton conditions the networks read, from a batch."""
     return {"rest": batch.rest, "names": batch.names, "relations": batch.relations,
@@ -72,6 +95,15 @@ class NMBLitModule(L.LightningModule):
         losses = self._loss(batch, g)
         for k, v in losses.items():
             self.log(f"val/{k}", v, prog_bar=k == "loss", batch_size=len(batch), sync_dist=True)
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        # The diffusion noise and timesteps come from the global RNG: saving its state makes a
+        # resumed run continue exactly as an uninterrupted one would.
+        checkpoint["rng_states"] = _rng_states()
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        if "rng_states" in checkpoint:
+            _set_rng_states(checkpoint["rng_states"])
 
     def configure_optimizers(self):
         opt = self.hparams.optimizer(params=self.parameters())

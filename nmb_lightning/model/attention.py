@@ -1,7 +1,8 @@
 """Topology-aware spatial attention (spec C.2) and windowed temporal attention (C.3).
 
-Both call PyTorch's fused ``scaled_dot_product_attention`` with an additive float mask that
-carries the padding mask and, for the spatial case, the learned distance/relation biases.
+Both call PyTorch's fused ``scaled_dot_product_attention`` on 5-D (batch, frame|joint, head,
+token, dim) tensors with an additive float mask that broadcasts over the extra axes and carries
+the padding mask and, for the spatial case, the learned distance/relation biases.
 Padded query rows attend to themselves so no row is fully masked (which would give NaN).
 """
 
@@ -31,11 +32,10 @@ class RelationTables(nn.Module):
         return table.view(table.shape[0], self.heads, self.dh)  # (types, H, dh)
 
 
-def _gather_bias(vec: torch.Tensor, table: torch.Tensor, codes: torch.Tensor) -> torch.Tensor:
-    """vec (N, H, J, dh) · table[codes[b, i, j]] → (N, H, J, J), via one small matmul per type:
-    (vec @ tableᵀ) then a gather by the code of each pair."""
-    scores = torch.einsum("nhid,khd->nhik", vec, table)  # (N, H, J, types)
-    return torch.gather(scores, -1, codes)
+def _code_onehot(distances: torch.Tensor, relations: torch.Tensor, n_dist: int, n_rel: int,
+                 dtype: torch.dtype) -> torch.Tensor:
+    """(B, J, J, n_dist + n_rel): one-hot of each pair's distance code, then relation code."""
+    return torch.cat([F.one_hot(distances, n_dist), F.one_hot(relations, n_rel)], -1).to(dtype)
 
 
 class SpatialAttention(nn.Module):
@@ -43,6 +43,9 @@ class SpatialAttention(nn.Module):
 
     ``bias_form``: ``"key_i"`` reproduces the reference, where the key-side bias uses the query
     joint's own key k_i; ``"standard"`` uses k_j.
+
+    The bias Σ_types (q_i·E_type) [code_ij = type] is computed as one batched matmul of the
+    per-type scores with the pairs' one-hot codes, never materialising per-head index copies.
     """
 
     def __init__(self, d: int, heads: int, dropout: float = 0.1, bias_form: str = "key_i",
@@ -61,30 +64,26 @@ class SpatialAttention(nn.Module):
                 joint_mask: torch.Tensor) -> torch.Tensor:
         """h (B, T, J, d); distances, relations (B, J, J) long; joint_mask (B, J) bool."""
         b, t, j, d = h.shape
-        q, k, v = self.qkv(h).view(b * t, j, 3, self.heads, self.dh).permute(2, 0, 3, 1, 4)
+        q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 1, 4, 2, 5)
         tab = self.tables
-        expand = (b, t, self.heads, j, j)
-
-        def codes(c: torch.Tensor) -> torch.Tensor:
-            return c[:, None, None].expand(*expand).reshape(b * t, self.heads, j, j)
-
-        dist, rel = codes(distances), codes(relations)
-        bias = _gather_bias(q, tab.per_head(tab.dist_q), dist) + _gather_bias(
-            q, tab.per_head(tab.rel_q), rel)
+        n_dist = tab.dist_q.shape[0]
+        onehot = _code_onehot(distances, relations, n_dist, tab.rel_q.shape[0], h.dtype)
+        e_q = torch.cat([tab.per_head(tab.dist_q), tab.per_head(tab.rel_q)])  # (K, H, dh)
+        e_k = torch.cat([tab.per_head(tab.dist_k), tab.per_head(tab.rel_k)])
+        scores = torch.einsum("bthid,khd->bthik", q, e_q)  # (B, T, H, J, K)
         if self.bias_form == "key_i":
-            bias = bias + _gather_bias(k, tab.per_head(tab.dist_k), dist) + _gather_bias(
-                k, tab.per_head(tab.rel_k), rel)
-        else:  # k_j · E[code_ij]: scores of key j against the codes of column j's pairs
-            bias = bias + _gather_bias(k, tab.per_head(tab.dist_k), dist.transpose(-1, -2)
-                                       ).transpose(-1, -2) + _gather_bias(
-                k, tab.per_head(tab.rel_k), rel.transpose(-1, -2)).transpose(-1, -2)
+            scores = scores + torch.einsum("bthid,khd->bthik", k, e_k)
+        bias = torch.einsum("bthik,bijk->bthij", scores, onehot)
+        if self.bias_form == "standard":  # k_j · E[code_ij]
+            k_scores = torch.einsum("bthjd,khd->bthjk", k, e_k)
+            bias = bias + torch.einsum("bthjk,bijk->bthij", k_scores, onehot)
         allowed = joint_mask[:, :, None] & joint_mask[:, None, :]
         allowed = allowed | torch.eye(j, dtype=torch.bool, device=h.device)
         mask = torch.zeros(b, j, j, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
-        mask = mask[:, None, None].expand(*expand).reshape(b * t, self.heads, j, j)
-        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=bias / math.sqrt(self.dh) + mask,
+        attn_mask = bias / math.sqrt(self.dh) + mask[:, None, None]
+        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask,
                                               dropout_p=self.p if self.training else 0.0)
-        attn = attn.transpose(1, 2).reshape(b, t, j, d)
+        attn = attn.permute(0, 1, 3, 2, 4).reshape(b, t, j, d)  # (B, T, J, H·dh)
         return self.drop(self.out(attn))
 
 
@@ -102,13 +101,10 @@ class TemporalAttention(nn.Module):
     def forward(self, h: torch.Tensor, temporal_mask: torch.Tensor) -> torch.Tensor:
         """h (B, T, J, d); temporal_mask (B, T, T) bool (True = may attend)."""
         b, t, j, d = h.shape
-        x = h.permute(0, 2, 1, 3)  # (B, J, T, d)
-        q, k, v = self.qkv(x).view(b, j, t, 3, self.heads, self.dh).permute(3, 0, 1, 4, 2, 5)
+        q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 2, 4, 1, 5)
         allowed = temporal_mask | torch.eye(t, dtype=torch.bool, device=h.device)
         mask = torch.zeros(b, t, t, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
-        q, k, v = (z.reshape(b * j, self.heads, t, self.dh) for z in (q, k, v))
-        mask = mask[:, None, None].expand(b, j, self.heads, t, t).reshape(b * j, self.heads, t, t)
-        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=mask,
+        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=mask[:, None, None],
                                               dropout_p=self.p if self.training else 0.0)
-        attn = attn.view(b, j, self.heads, t, self.dh).permute(0, 3, 1, 2, 4).reshape(b, t, j, d)
+        attn = attn.permute(0, 3, 1, 2, 4).reshape(b, t, j, d)  # (B, J, H, T, dh) -> (B, T, J, d)
         return self.drop(self.out(attn))

@@ -136,13 +136,13 @@ def test_add_joint_splits_a_bone():
 
 def test_balanced_sampler_weights_characters_equally():
     chars = ["A"] * 90 + ["B"] * 9 + ["C"]
-    draws = Counter(chars[i] for i in BalancedSampler(chars, seed=0).__iter__())
+    draws = Counter(chars[i] for i, _ in BalancedSampler(chars, seed=0))
     assert set(draws) == {"A", "B", "C"} and min(draws.values()) > 20  # C's one clip drawn too
     s0, s1 = BalancedSampler(chars, 0, 0, 2), BalancedSampler(chars, 0, 1, 2)
     assert len(s0) == 50 and list(s0) != list(s1)  # each rank draws its own share
     nj = [5 + (i % 7) * 10 for i in range(100)]
     batches = list(BucketBatchSampler(BalancedSampler(chars), nj, 10, pool=10))
-    spread = np.mean([max(nj[i] for i in b) - min(nj[i] for i in b) for b in batches])
+    spread = np.mean([max(nj[i] for i, _ in b) - min(nj[i] for i, _ in b) for b in batches])
     assert len(batches) == 10 and spread < 30
 
 
