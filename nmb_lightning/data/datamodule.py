@@ -9,6 +9,7 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
+import torch
 from torch.utils.data import DataLoader
 
 from .cache import MotionCache, open_cache
@@ -16,6 +17,17 @@ from .collate import collate_motion
 from .dataset import ClipRef, MotionDataset
 from .preprocess import preprocess, select_subset
 from .sampler import BalancedSampler, BucketBatchSampler
+
+
+class ResumableLoader(DataLoader):
+    """A DataLoader Lightning treats as resumable: its position is restored by the DataModule
+    from the trainer's step count (see ``MotionDataModule._resume_mid_epoch``)."""
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        return None
 
 
 def default_data_dir() -> Path:
@@ -118,18 +130,38 @@ class MotionDataModule(L.LightningDataModule):
         ds = self.train_set
         sampler = BalancedSampler([c.character for c in ds.clips], h.seed, rank, world,
                                   balanced=h.balanced)
+        # Its own generator: creating an iterator must not draw from the global RNG, which the
+        # training step uses (and checkpoints restore) for noise and timesteps.
         common = dict(num_workers=h.num_workers, collate_fn=self._collate(),
-                      pin_memory=h.pin_memory, persistent_workers=h.num_workers > 0)
+                      pin_memory=h.pin_memory, persistent_workers=h.num_workers > 0,
+                      generator=torch.Generator().manual_seed(h.seed + rank))
         if h.bucket:
             batches = BucketBatchSampler(sampler, [ds.n_joints(i) for i in range(len(ds))],
                                          h.batch_size, drop_last=h.drop_last, seed=h.seed + rank)
-            return DataLoader(ds, batch_sampler=batches, **common)
+            loader = ResumableLoader(ds, batch_sampler=batches, **common)
+            self._resume_mid_epoch(len(loader), batches.skip_next)
+            return loader
         drop = h.drop_last and len(sampler) >= h.batch_size
-        return DataLoader(ds, batch_size=h.batch_size, sampler=sampler, drop_last=drop, **common)
+        loader = ResumableLoader(ds, batch_size=h.batch_size, sampler=sampler, drop_last=drop,
+                                 **common)
+        self._resume_mid_epoch(len(loader), lambda n: sampler.skip_next(n * h.batch_size))
+        return loader
+
+    def _resume_mid_epoch(self, n_batches: int, skip) -> None:
+        """After resuming from a mid-epoch checkpoint, skip the batches that epoch already used
+        (the sampler is seeded per epoch, so the rest of the epoch is exactly as it would have
+        been)."""
+        trainer = getattr(self, "trainer", None)
+        if trainer is None or not n_batches or trainer.global_step == 0:
+            return
+        done = trainer.global_step - trainer.current_epoch * n_batches
+        if 0 < done < n_batches:
+            skip(done)
 
     def val_dataloader(self) -> DataLoader | list:
         if self.val_set is None:
             return []
         h = self.hparams
         return DataLoader(self.val_set, batch_size=h.batch_size, shuffle=False,
-                          num_workers=h.num_workers, collate_fn=self._collate())
+                          num_workers=h.num_workers, collate_fn=self._collate(),
+                          generator=torch.Generator().manual_seed(h.seed))

@@ -35,9 +35,14 @@ class BalancedSampler(Sampler[tuple[int, int]]):
         self.seed, self.rank, self.world_size = seed, rank, world_size
         self.epoch = 0
         self.num_samples = max(1, len(characters) // world_size)
+        self._skip = 0
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
+
+    def skip_next(self, items: int) -> None:
+        """Drop the first ``items`` draws of the next iteration (mid-epoch resume)."""
+        self._skip = items
 
     def __len__(self) -> int:
         return self.num_samples
@@ -46,7 +51,8 @@ class BalancedSampler(Sampler[tuple[int, int]]):
         g = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch * 7919 + self.rank)
         idx = torch.multinomial(self.weights, self.num_samples, replacement=True, generator=g)
         seeds = torch.randint(0, 2**31 - 1, (self.num_samples,), generator=g)
-        return iter(zip(idx.tolist(), seeds.tolist(), strict=True))
+        skip, self._skip = self._skip, 0
+        return iter(list(zip(idx.tolist(), seeds.tolist(), strict=True))[skip:])
 
 
 class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
@@ -58,6 +64,10 @@ class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
         self.sampler, self.n_joints = sampler, n_joints
         self.batch_size, self.pool, self.drop_last, self.seed = batch_size, pool, drop_last, seed
         self._epoch = 0
+        self._skip = 0
+
+    def skip_next(self, batches: int) -> None:
+        self._skip = batches
 
     def set_epoch(self, epoch: int) -> None:
         self._epoch = epoch
@@ -78,5 +88,7 @@ class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
             batches += [part[k:k + self.batch_size] for k in range(0, len(part), self.batch_size)]
         if self.drop_last:
             batches = [b for b in batches if len(b) == self.batch_size]
-        for k in torch.randperm(len(batches), generator=g).tolist():
+        order = torch.randperm(len(batches), generator=g).tolist()
+        skip, self._skip = self._skip, 0
+        for k in order[skip:]:
             yield batches[k]

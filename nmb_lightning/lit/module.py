@@ -56,7 +56,10 @@ class NMBLitModule(L.LightningModule):
         super().__init__()
         if nan_policy not in ("skip", "stop"):
             raise ValueError(f"nan_policy must be 'skip' or 'stop', got {nan_policy!r}")
-        self.save_hyperparameters(ignore=["net"], logger=False)
+        # The optimiser/scheduler factories stay out of the checkpoint's hyperparameters: they
+        # are not plain data, and checkpoints must load with torch.load(weights_only=True).
+        self.save_hyperparameters(ignore=["net", "optimizer", "scheduler"], logger=False)
+        self.optimizer_factory, self.scheduler_factory = optimizer, scheduler
         self.net = torch.compile(net) if compile else net
         self.schedule = NoiseSchedule.cosine(diffusion_steps)
         self.lambda_rot = lambda_rot
@@ -106,8 +109,8 @@ class NMBLitModule(L.LightningModule):
             _set_rng_states(checkpoint["rng_states"])
 
     def configure_optimizers(self):
-        opt = self.hparams.optimizer(params=self.parameters())
-        if self.hparams.scheduler is None:
+        opt = self.optimizer_factory(params=self.parameters())
+        if self.scheduler_factory is None:
             return opt
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": self.hparams.scheduler(opt),
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": self.scheduler_factory(opt),
                                                    "interval": "step"}}

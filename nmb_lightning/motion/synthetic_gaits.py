@@ -24,8 +24,8 @@ class GaitParams:
     frequency: float = 0.9  # cycles per second (strides, breaths or strikes)
     duty: float = 0.62  # stance fraction of a foot's cycle
     stride: float = 0.5  # stance sweep / leg length
-    lift: float = 0.12  # swing height / leg length
-    turn_rate: float = 0.0  # deg/s of heading change
+    lift: float = 0.12  # swing height / leg length (at most the hip height)
+    curvature: float = 0.0  # 1 / turn radius, the radius in units of the body's span
     bob: float = 0.02  # vertical bounce / leg length
     crouch: float = 0.0  # extra lowering of the body / leg length
     lean: float = 0.0  # forward body pitch (deg)
@@ -55,7 +55,7 @@ DEFAULT_GAITS: dict[str, GaitParams] = {
                        look=25.0, flap=0.5),
     "Attack": GaitParams(frequency=0.7, stride=0.0, lift=0.0, bob=0.01, crouch=0.04, sway=4.0,
                          arm_swing=0.0, strike=1.0, flap=1.0),
-    "Turn": GaitParams(frequency=0.85, duty=0.64, stride=0.4, turn_rate=45.0, arm_swing=12.0,
+    "Turn": GaitParams(frequency=0.85, duty=0.64, stride=0.4, curvature=0.5, arm_swing=12.0,
                        look=8.0),
 }
 MOTIONS = tuple(DEFAULT_GAITS)
@@ -69,7 +69,7 @@ def jitter(gait: GaitParams, rng: np.random.Generator) -> GaitParams:
         frequency=gait.frequency * u(0.92, 1.08),
         stride=gait.stride * u(0.9, 1.1),
         lift=gait.lift * u(0.85, 1.15),
-        turn_rate=gait.turn_rate * u(0.8, 1.2) * rng.choice([-1.0, 1.0]),
+        curvature=gait.curvature * u(0.8, 1.2) * float(rng.choice([-1.0, 1.0])),
         sway=gait.sway * u(0.8, 1.2),
         arm_swing=gait.arm_swing * u(0.8, 1.2),
         look=gait.look * u(0.7, 1.3),

@@ -18,6 +18,8 @@ from .synthetic_rigs import Leg, Rig
 
 FRAME_TIME = 0.0333333  # Truebones' 30 fps, as their files write it
 REACH = 0.95  # fraction of a leg's length the IK is planned to use at most
+STRETCH = 0.98  # a planted foot farther than this fraction of its leg lifts off early
+MAX_REPLANS = 8
 SNAKE_UNDULATION = 4.5  # snake wave amplitude per degree of sway
 SNAKE_WALK_STRIDE = 0.5  # the stride at which a snake's wave does not slip
 _STYLE = {  # per degree of sway: pelvis yaw, roll, side shift, spine counter-turn and wave;
@@ -42,10 +44,11 @@ def render_tracks(rig: Rig, tracks: Tracks, frame_time: float = FRAME_TIME) -> M
     pad, n = tracks.pad, tracks.n_frames
     freq = tracks["frequency"] * rig.spec.cadence
     phi = tracks.start.phase + integrate(freq, pad, frame_time)
-    psi = np.deg2rad(tracks.start.heading) + integrate(np.deg2rad(tracks["turn_rate"]), pad,
-                                                       frame_time)
+    speed = speeds(rig, tracks)
+    psi = np.deg2rad(tracks.start.heading) + integrate(speed * tracks["curvature"] / rig.span,
+                                                       pad, frame_time)
     pose = _snake_pose if rig.spec.plan == "snake" else _legged_pose
-    local, root = pose(rig, tracks, phi, psi, freq, frame_time)
+    local, root = pose(rig, tracks, phi, psi, speed, frame_time)
     return to_motion(rig, local[pad:pad + n], root[pad:pad + n], frame_time)
 
 
@@ -64,6 +67,15 @@ def to_motion(rig: Rig, local: np.ndarray, root: np.ndarray, frame_time: float) 
     translations[:, 0] = root @ y0.T
     return Motion(list(rig.names), rig.parents, offsets, list(rig.channels), y0 @ local @ y0.T,
                   translations, frame_time)
+
+
+def speeds(rig: Rig, tr: Tracks) -> np.ndarray:
+    """Forward speed (F,) in raw units per second: a stance sweeps ``stride`` leg lengths in
+    ``duty`` of a cycle; a snake's wave does not slip at the walk's stride."""
+    freq = tr["frequency"] * rig.spec.cadence
+    if rig.spec.plan == "snake":
+        return rig.length * freq * tr["stride"] / SNAKE_WALK_STRIDE
+    return tr["stride"] * rig.length * freq / tr["duty"]
 
 
 def integrate(rate: np.ndarray, start: int, dt: float) -> np.ndarray:
@@ -87,10 +99,9 @@ def _strike_wave(phi: np.ndarray) -> np.ndarray:
 
 
 # --- legged creatures ---------------------------------------------------------------------------
-def _legged_pose(rig: Rig, tr: Tracks, phi, psi, freq, dt) -> tuple[np.ndarray, np.ndarray]:
+def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
     n_ext, length = len(phi), rig.length
     frames = np.arange(n_ext, dtype=np.float64)
-    speed = tr["stride"] * length * freq / tr["duty"]
     origin = np.asarray(tr.start.origin) * length
     base = np.zeros((n_ext, 3))
     base[:, 0] = origin[0] + integrate(speed * np.sin(psi), tr.pad, dt)
@@ -123,7 +134,7 @@ def _legged_pose(rig: Rig, tr: Tracks, phi, psi, freq, dt) -> tuple[np.ndarray, 
     g_rot, g_pos = forward_kinematics(local, translations, rig.parents)
     for leg, offset in zip(rig.legs, tr.leg_offsets.T, strict=True):
         phi_leg = np.maximum.accumulate(phi + offset)
-        _solve_leg(rig, leg, tr, phi_leg, freq, frames, base, psi, g_rot, g_pos, local)
+        _solve_leg(rig, leg, tr, phi_leg, frames, base, psi, g_rot, g_pos, local)
     return local, root
 
 
@@ -134,16 +145,20 @@ def _body_pitch(rig: Rig, tr: Tracks, phi) -> np.ndarray:
 
 
 def _reach_drop(rig: Rig, tr: Tracks) -> np.ndarray:
-    """How far (F,) the body must sink so every foot's stance sweep stays within reach."""
+    """How far (F,) the body must sink, at most 40 % of a hip's height, so every foot's stance
+    sweep (along the path, and sideways where a turn swings the body over a planted foot)
+    stays within reach."""
     sweep = (0.5 * tr["stride"] + 0.15 * tr["strike"]) * rig.length
+    half_turn = np.abs(np.sin(0.5 * sweep * tr["curvature"] / rig.span))
     need = np.zeros_like(sweep)
     for leg in rig.legs:
         reach = REACH * (np.linalg.norm(rig.offsets[leg.lower])
                          + np.linalg.norm(rig.offsets[leg.distal]))
-        d = rig.rest[leg.upper] - rig.rest[leg.distal]
-        room = np.sqrt(np.maximum(reach**2 - d[0] ** 2 - d[2] ** 2 - sweep**2, 0.0))
-        need = np.maximum(need, d[1] - room)
-    return need
+        dx, dy, dz = np.abs(rig.rest[leg.upper] - rig.rest[leg.distal])
+        swerve = half_turn * np.linalg.norm((rig.rest[leg.contact] - rig.rest[0])[[0, 2]])
+        room = np.sqrt(np.maximum(reach**2 - (dx + swerve) ** 2 - (dz + sweep) ** 2, 0.0))
+        need = np.maximum(need, np.minimum(dy - room, 0.4 * dy))
+    return np.maximum(need, 0.0)
 
 
 def _secondary(rig: Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) -> None:
@@ -227,21 +242,34 @@ def _wings(rig: Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
         local[:, j] = _ypr(-30.0 * rig.side[j] * fold, 0.0, 0.0)
 
 
-def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, freq, frames, base, psi, g_rot, g_pos,
+def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, frames, base, psi, g_rot, g_pos,
                local: np.ndarray) -> None:
-    """Plant the foot, then solve thigh and shin analytically; the foot stays rigid."""
-    contact = rig.rest[leg.contact] - rig.rest[0]
-    foot, foot_yaw, swing = _foot_path(phi_leg, tr, freq, frames, base, psi, contact[[0, 2]],
-                                       rig.length)
-    foot[:, 1] = tr["lift"] * rig.length * np.sin(np.pi * swing)
-    curl = -20.0 * np.sin(np.pi * swing) * np.clip(tr["lift"] / 0.1, 0.0, 1.0)
-    distal_rot = yaw_matrix(foot_yaw) @ axis_rotation("X", np.deg2rad(curl))
+    """Plant the foot, then solve thigh and shin analytically; the foot stays rigid.
+
+    A planted foot that the body has carried out of reach lifts off early (then its next landing
+    is predicted from that moment), as an animal steps when its leg is stretched; each pass
+    only changes what follows the new lift-off, so a few passes settle it.
+    """
+    contact = (rig.rest[leg.contact] - rig.rest[0])[[0, 2]]
     lever = rig.rest[leg.distal] - rig.rest[leg.contact]
-    target = foot + distal_rot @ lever
+    clearance = min(rig.length, rig.rest[leg.upper, 1])  # sprawled legs lift less
     hip = g_pos[:, leg.upper]
+    l1, l2 = (np.linalg.norm(rig.offsets[j]) for j in (leg.lower, leg.distal))
+    forced = np.zeros(len(frames), dtype=bool)
+    for _ in range(MAX_REPLANS):
+        foot, foot_yaw, swing, swinging = _foot_path(phi_leg, tr, frames, base, psi, contact,
+                                                     rig, forced)
+        foot[:, 1] = tr["lift"] * clearance * np.sin(np.pi * swing)
+        curl = -20.0 * np.sin(np.pi * swing) * np.clip(tr["lift"] / 0.1, 0.0, 1.0)
+        distal_rot = yaw_matrix(foot_yaw) @ axis_rotation("X", np.deg2rad(curl))
+        target = foot + distal_rot @ lever
+        over = ~swinging & (np.linalg.norm(target - hip, axis=-1) > STRETCH * (l1 + l2))
+        first = over & ~np.concatenate([[False], over[:-1]])
+        if not first.any():
+            break
+        forced |= first
     parent_rot = g_rot[:, rig.parents[leg.upper]]
     pole = parent_rot @ leg.pole
-    l1, l2 = (np.linalg.norm(rig.offsets[j]) for j in (leg.lower, leg.distal))
     knee, ankle = _two_bone(hip, target, l1, l2, pole)
     upper = _aim(knee - hip, pole, rig.offsets[leg.lower], leg.pole)
     lower = _aim(ankle - knee, pole, rig.offsets[leg.distal], leg.pole)
@@ -250,38 +278,43 @@ def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, freq, frames, base, psi,
     local[:, leg.distal] = np.swapaxes(lower, -1, -2) @ distal_rot
 
 
-def _foot_path(phi_leg, tr: Tracks, freq, frames, base, psi, contact_xz, length: float):
-    """Foot ground position (F, 3), heading (F,) and swing progress (F,; 0 in stance).
+def _foot_path(phi_leg, tr: Tracks, frames, base, psi, contact_xz, rig: Rig, forced):
+    """Foot ground position (F, 3), heading (F,), swing progress (F,; 0 in stance) and the
+    swing mask (F,).
 
-    Step k's stance is phase [k, k + duty). At each lift-off the next landing spot is predicted
-    from the body's state then (speed, turn rate, duty): where the foot's rest spot will be at
-    the next mid-stance if nothing changes. That is exact for a steady gait, and causal, so a
-    blend reproduces its ref clip up to the first frame whose parameters differ.
+    Each step (one unit of the leg's phase) starts with its stance; the foot lifts off at the
+    frame nearest to where the phase passes the current duty, or where ``forced``, and stays up
+    until the next step. At lift-off the next landing spot is predicted from the body's state
+    then: where the foot's rest spot will be at the next mid-stance if nothing changes. That is
+    exact for a steady gait and causal, so a blend reproduces its ref clip up to the first
+    frame whose parameters differ.
     """
-    step = np.floor(phi_leg).astype(np.int64)
-    ks = np.arange(step.min() - 1, step.max() + 1, dtype=np.float64)
-    beta = np.interp(np.interp(ks, phi_leg, frames), frames, tr["duty"])  # duty per step
-    lift = np.interp(ks + beta, phi_leg, frames)  # lift-off frame of each step
+    step = np.floor(phi_leg)
+    u = phi_leg - step
+    per_frame = np.gradient(phi_leg)
+    up = (u >= tr["duty"] - 0.5 * per_frame) | forced
+    swinging = np.maximum.accumulate(step + 0.5 * up) > step  # latched until the next step
+    index = np.arange(len(frames))
+    lifts = swinging & ~np.concatenate([[False], swinging[:-1]])
+    last = np.maximum.accumulate(np.where(lifts, index, 0))  # latest lift-off frame
+    prev = np.maximum.accumulate(np.where(lifts, np.concatenate([[0], last[:-1]]), 0))
 
-    def at(a: np.ndarray) -> np.ndarray:
-        return np.interp(lift, frames, a)
-
-    ahead = 1.0 - 0.5 * beta  # phase from lift-off to the next mid-stance
-    travel = ahead * at(tr["stride"]) * length / at(tr["duty"])
-    turn = np.deg2rad(at(tr["turn_rate"])) * ahead / at(freq)
+    ahead = 1.0 - u + 0.5 * tr["duty"]  # phase from lift-off to the next mid-stance
+    travel = ahead * tr["stride"] * rig.length / tr["duty"]
+    turn = travel * tr["curvature"] / rig.span
     chord = travel * np.sinc(turn / (2.0 * np.pi))  # arc of constant curvature
-    course = at(psi) + 0.5 * turn
-    yaw = at(psi) + turn
+    course, yaw = psi + 0.5 * turn, psi + turn
     c, s = np.cos(yaw), np.sin(yaw)
-    fx = at(base[:, 0]) + chord * np.sin(course) + c * contact_xz[0] + s * contact_xz[1]
-    fz = at(base[:, 2]) + chord * np.cos(course) - s * contact_xz[0] + c * contact_xz[1]
-    i = step - step.min() + 1  # this step in ks; its footfall was predicted at i - 1
-    swing = np.clip((phi_leg - step - beta[i]) / (1.0 - beta[i]), 0.0, 1.0)
+    land_x = base[:, 0] + chord * np.sin(course) + c * contact_xz[0] + s * contact_xz[1]
+    land_z = base[:, 2] + chord * np.cos(course) - s * contact_xz[0] + c * contact_xz[1]
+
+    start = np.where(swinging, prev, last)  # where the foot is planted / took off from
+    swing = np.where(swinging, np.clip((u - u[last]) / (1.0 - u[last]), 0.0, 1.0), 0.0)
     e = smoothstep(swing)
     foot = np.zeros((len(frames), 3))
-    foot[:, 0] = fx[i - 1] + e * (fx[i] - fx[i - 1])
-    foot[:, 2] = fz[i - 1] + e * (fz[i] - fz[i - 1])
-    return foot, yaw[i - 1] + e * (yaw[i] - yaw[i - 1]), swing
+    foot[:, 0] = land_x[start] + e * (land_x[last] - land_x[start])
+    foot[:, 2] = land_z[start] + e * (land_z[last] - land_z[start])
+    return foot, yaw[start] + e * (yaw[last] - yaw[start]), swing, swinging
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -311,14 +344,13 @@ def _aim(u, pole, u0, pole0) -> np.ndarray:
 
 
 # --- snakes -------------------------------------------------------------------------------------
-def _snake_pose(rig: Rig, tr: Tracks, phi, psi, freq, dt) -> tuple[np.ndarray, np.ndarray]:
+def _snake_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
     """Serpentine undulation: a travelling wave of heading along the body while the root moves
     along its own heading, so body points follow one path; the body stays on the ground."""
     n_ext, wavelength = len(phi), rig.length
     frames = np.arange(n_ext, dtype=np.float64)
     head = rig.roles["body"][-1]
     along = rig.rest[head, 2] - rig.rest[:, 2]  # body length from the head (J,)
-    speed = wavelength * freq * tr["stride"] / SNAKE_WALK_STRIDE
     amp = np.deg2rad(SNAKE_UNDULATION * tr["sway"] * rig.spec.sway_gain)
     wave = amp[:, None] * np.sin(2.0 * np.pi * (along[None] / wavelength - phi[:, None]))
     delay = (along[None] - along[0]) / np.maximum(speed, 1e-3 * wavelength)[:, None] / dt

@@ -89,7 +89,8 @@ class Rig:
     legs: tuple[Leg, ...]
     face_joints: tuple[str, str, str, str]
     pelvis: int  # joint that carries the body's sway (below a redundant root)
-    length: float  # reference length: mean IK leg length, or a snake's body wavelength
+    length: float  # stride unit: IK leg length (capped by fore-aft reach), or a snake's wavelength
+    span: float  # turn-radius unit: the body's length over its feet plus two leg lengths
 
     @property
     def n_pairs(self) -> int:
@@ -422,12 +423,28 @@ def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> R
     channels = tuple(ROOT_CHANNELS if j == 0 else () if n.endswith("Nub") and not kids[n]
                      else joint for j, n in enumerate(order))
     legs = tuple(_make_leg(d, index, rest, order, kids) for d in t.legs)
-    length = (float(np.mean([np.linalg.norm(offsets[g.lower]) + np.linalg.norm(offsets[g.distal])
-                             for g in legs])) if legs else 0.5 * spec.size)
+    if legs:
+        length = _stride_unit(legs, offsets, rest)
+        feet_z = rest[[g.contact for g in legs], 2]
+        span = float(np.ptp(feet_z)) + 2.0 * length
+    else:
+        length, span = 0.5 * spec.size, spec.size
     return Rig(spec=spec, names=tuple(order), parents=parents, offsets=offsets, channels=channels,
                rest=rest, roles={k: tuple(index[n] for n in v) for k, v in t.roles.items()},
                side=np.array([t.side[n] for n in order]), legs=legs, face_joints=face,
-               pelvis=index[spec.root], length=length)
+               pelvis=index[spec.root], length=length, span=span)
+
+
+def _stride_unit(legs: tuple[Leg, ...], offsets: np.ndarray, rest: np.ndarray) -> float:
+    """Mean IK leg length, capped where legs reach mostly sideways (arthropods): 2.5 times the
+    smallest fore-aft sweep a foot has with the body lowered by at most 40 %."""
+    sweeps, lengths = [], []
+    for g in legs:
+        full = np.linalg.norm(offsets[g.lower]) + np.linalg.norm(offsets[g.distal])
+        dx, dy, dz = np.abs(rest[g.upper] - rest[g.distal])
+        sweeps.append(np.sqrt(max((0.95 * full) ** 2 - dx**2 - (0.6 * dy) ** 2, 0.0)) - dz)
+        lengths.append(full)
+    return float(min(np.mean(lengths), 2.5 * max(min(sweeps), 0.0)))
 
 
 def _make_leg(d: dict, index: dict[str, int], rest: np.ndarray, order: list[str], kids) -> Leg:

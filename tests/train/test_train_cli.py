@@ -1,0 +1,104 @@
+"""``python -m nmb_lightning.train``: variants exit 0, resume continues exactly, wandb offline."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from nmb_lightning.data.preprocess import preprocess
+
+from ..conftest import REPO, requires_shared
+
+pytestmark = requires_shared
+
+
+@pytest.fixture(scope="module")
+def cache(shared_data, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("train_cache")
+    preprocess(shared_data / "truebones", out, embedder="zeros", progress=False)
+    return out
+
+
+def train(run_dir: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
+    res = subprocess.run([sys.executable, "-m", "nmb_lightning.train", f"hydra.run.dir={run_dir}",
+                          *overrides], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=600)
+    if check:
+        assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
+    return res
+
+
+def tiny(cache: Path) -> list[str]:
+    return ["data=cache", f"data.cache_dir={cache}", "data.embedder=zeros", "data.batch_size=4",
+            "model.net.d=32", "model.net.layers=1", "model.net.ffn=64"]
+
+
+@pytest.mark.parametrize("variant", [["+ablation=wo_rot"], ["+ablation=wo_vel"],
+                                     ["model=anytop"], ["+ablation=none"]],
+                         ids=["wo_rot", "wo_vel", "anytop", "none"])
+def test_fast_dev_run_variants(cache, tmp_path, variant):
+    res = train(tmp_path / "run", *tiny(cache), *variant, "debug=fdr", "logger=none")
+    assert "run directory" in res.stdout
+    cfg = (tmp_path / "run" / "config.yaml").read_text()
+    if variant[0].startswith("+ablation"):
+        assert f"ablation: {variant[0].split('=')[1]}" in cfg
+    if variant == ["model=anytop"]:
+        assert "kind: anytop" in cfg
+
+
+@pytest.mark.slow
+def test_paper_experiment_on_truebones(shared_data, cache, tmp_path):
+    train(tmp_path / "run", "experiment=paper", f"data.raw_dir={shared_data / 'truebones'}",
+          f"data.cache_dir={cache}", "data.embedder=zeros", "data.num_workers=0", "trainer=cpu",
+          "debug=fdr", "logger=none")
+
+
+def _losses(run: Path) -> dict[int, float]:
+    with open(run / "csv" / "metrics.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if r.get("train/loss")]
+    return {int(r["step"]): float(r["train/loss"]) for r in rows}
+
+
+def test_resume_continues_exactly(cache, tmp_path):
+    common = [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
+              "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
+              "data.val_fraction=0"]
+    full = tmp_path / "full"
+    train(full, *common, "trainer.max_steps=6")
+    half = tmp_path / "half"
+    train(half, *common, "trainer.max_steps=3")
+    resumed = tmp_path / "resumed"
+    train(resumed, *common, "trainer.max_steps=6", f"ckpt_path={half / 'checkpoints/last.ckpt'}")
+    ckpt = torch.load(resumed / "checkpoints/last.ckpt", weights_only=False)
+    assert ckpt["global_step"] == 6
+    a, b = _losses(full), _losses(resumed)
+    assert sorted(b) == [3, 4, 5] or sorted(b)[-1] == 5
+    for step in (3, 4, 5):
+        assert b[step] == pytest.approx(a[step], rel=1e-5), (a, b)
+    lr = ckpt["lr_schedulers"][0]
+    assert lr["last_epoch"] == 6
+
+
+def test_wandb_offline_run(cache, tmp_path):
+    run = tmp_path / "run"
+    train(run, *tiny(cache), "logger=wandb", "trainer.max_steps=3", "trainer.log_every_n_steps=1",
+          "trainer.val_check_interval=1000")
+    offline = list((run / "wandb").glob("offline-run-*"))
+    assert offline, list(run.rglob("*"))[:20]
+    assert list(offline[0].glob("*.wandb"))
+    assert (run / "csv" / "metrics.csv").exists()
+
+
+def test_user_error_is_one_line(tmp_path):
+    res = train(tmp_path / "run", "data=cache", f"data.cache_dir={tmp_path / 'nope'}",
+                "logger=none", check=False)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1].startswith("error:")
+    assert "no dataset cache" in res.stderr and "Traceback" not in res.stderr
