@@ -137,6 +137,9 @@ def find_characters(raw_dir: Path, character: str | None = None) -> dict[str, li
         return {character or raw_dir.name: direct}
     found = {d.name: sorted(d.rglob("*.bvh")) for d in sorted(raw_dir.iterdir()) if d.is_dir()}
     found = {k: v for k, v in found.items() if v}
+    listed = _listed_characters(raw_dir)
+    if listed is not None:  # a dataset's own table says which folders are characters
+        found = {k: v for k, v in found.items() if k in listed}
     if character:
         if character not in found:
             raise PreprocessError(f"{raw_dir}: no folder for character {character!r} "
@@ -146,6 +149,15 @@ def find_characters(raw_dir: Path, character: str | None = None) -> dict[str, li
         raise PreprocessError(f"{raw_dir}: no BVH files (expected <raw>/<Character>/*.bvh or a "
                               "folder of BVH files of one character)")
     return found
+
+
+def _listed_characters(raw_dir: Path) -> set[str] | None:
+    table = raw_dir / DATASET_GROUP_TABLE
+    if not table.exists():
+        return None
+    rows = [ln.split("\t")[0] for ln in table.read_text().splitlines()[1:]
+            if ln.strip() and not ln.startswith("#")]
+    return set(rows)
 
 
 def dataset_groups(raw_dir: Path) -> dict[str, str]:

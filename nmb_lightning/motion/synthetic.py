@@ -28,12 +28,55 @@ from .bvh import save_bvh
 from .motion import Motion
 from .synthetic_gaits import DEFAULT_GAITS, MOTIONS, GaitParams, jitter, make_tracks
 from .synthetic_render import FRAME_TIME, render_tracks, rest_motion
-from .synthetic_rigs import DEFAULT_CHARACTERS, CharacterSpec, Rig, build_rig, default_character
+from .synthetic_rigs import CharacterSpec, Rig, build_rig
 
 __all__ = [
     "DEFAULT_CHARACTERS", "DEFAULT_GAITS", "FRAME_TIME", "MOTIONS", "CharacterSpec", "GaitParams",
-    "Rig", "build_rig", "generate_zoo", "render", "render_blend", "zoo_characters",
+    "Rig", "build_rig", "default_character", "generate_zoo", "render", "render_blend",
+    "zoo_characters",
 ]
+
+# The zoo: five topology families, 10 to 58 joints, sizes of 6 to 400 raw units, and each its
+# own facing in the raw files.
+DEFAULT_CHARACTERS: tuple[CharacterSpec, ...] = (
+    CharacterSpec("Velociraptor", "bipeds", "biped", 90.0, facing_deg=90.0, feet="digitigrade",
+                  spine=3, neck=3, neck_deg=40.0, torso_deg=80.0, body_length=1.1, tail=8,
+                  tail_length=1.6, toes=2, arms="small", jaw=True, sway_gain=1.2),
+    CharacterSpec("Goblin", "bipeds", "biped", 95.0, facing_deg=-90.0, spine=3, neck=1,
+                  neck_deg=5.0, arms="human", root="Hips", position_channels=True),
+    CharacterSpec("Chick", "bipeds", "biped", 15.0, facing_deg=180.0, feet="tiny", spine=1,
+                  neck=0, torso_deg=50.0, body_length=0.8, cadence=1.6),
+    CharacterSpec("Wolf", "quadrupeds", "quadruped", 60.0, facing_deg=0.0, feet="digitigrade",
+                  spine=3, neck=2, neck_deg=55.0, body_length=1.3, tail=5, tail_length=0.9,
+                  tail_deg=-25.0, jaw=True, walk_pattern="wave", run_pattern="gallop"),
+    CharacterSpec("Pony", "quadrupeds", "quadruped", 120.0, facing_deg=-135.0, feet="ungulate",
+                  spine=3, neck=3, neck_deg=35.0, body_length=1.1, tail=4, tail_length=0.6,
+                  tail_deg=-50.0, cadence=0.8, walk_pattern="wave", run_pattern="gallop",
+                  position_channels=True),
+    CharacterSpec("Gecko", "quadrupeds", "quadruped", 7.0, facing_deg=30.0, feet="sprawled",
+                  spine=3, neck=1, neck_deg=70.0, body_length=4.0, tail=10, tail_length=6.0,
+                  tail_deg=-2.0, toes=2, jaw=True, cadence=1.4, sway_gain=2.5),
+    CharacterSpec("Beetle", "millipeds", "arthropod", 8.0, facing_deg=-90.0, legs=6,
+                  body_length=4.0, antennae=2, abdomen=1, cadence=2.0),
+    CharacterSpec("Stickbug", "millipeds", "arthropod", 6.0, facing_deg=60.0, legs=6,
+                  body_length=8.0, reach=1.6, antennae=3, abdomen=3, cadence=1.6),
+    CharacterSpec("Tarantula", "millipeds", "arthropod", 10.0, facing_deg=180.0, legs=8,
+                  body_length=3.0, reach=1.4, arms="palps", abdomen=2, cadence=1.8),
+    CharacterSpec("Deathstalker", "millipeds", "arthropod", 9.0, facing_deg=90.0, legs=8,
+                  body_length=3.5, reach=1.1, arms="claws", abdomen=1, tail=6, tail_length=1.5,
+                  cadence=1.7),
+    CharacterSpec("Viper", "snakes", "snake", 150.0, facing_deg=-45.0, spine=5, tail=8),
+    CharacterSpec("Boa", "snakes", "snake", 400.0, facing_deg=120.0, spine=12, tail=18,
+                  root="Hips", cadence=0.7),
+    CharacterSpec("Raven", "flying", "biped", 25.0, facing_deg=-90.0, feet="digitigrade",
+                  spine=2, neck=2, neck_deg=20.0, torso_deg=45.0, body_length=0.9, tail=2,
+                  tail_length=0.8, tail_deg=10.0, toes=2, wings=4, wing_span=2.4, jaw=True,
+                  redundant_root=True, cadence=1.5, wingbeat=4.0),
+    CharacterSpec("Wyvern", "flying", "biped", 150.0, facing_deg=0.0, feet="digitigrade",
+                  spine=3, neck=5, neck_deg=45.0, torso_deg=75.0, body_length=1.2, tail=10,
+                  tail_length=2.0, toes=3, wings=3, wing_span=1.8, wing_fingers=2, jaw=True,
+                  cadence=0.6, wingbeat=1.2),
+)
 
 VERSION = 1
 OVERLAP = 30
@@ -43,6 +86,7 @@ RETARGETS = (  # (source character, target character, motion)
     ("Velociraptor", "Wyvern", "Walk"), ("Goblin", "Velociraptor", "Run"),
     ("Wolf", "Pony", "Walk"), ("Wolf", "Gecko", "Turn"), ("Beetle", "Tarantula", "Walk"),
     ("Tarantula", "Deathstalker", "Attack"), ("Viper", "Boa", "Walk"), ("Chick", "Raven", "Idle"),
+    ("Goblin", "Wolf", "Walk"), ("Pony", "Beetle", "Run"),  # across body plans
 )
 BLENDS = (  # (character, ref motion, tgt motion)
     ("Goblin", "Idle", "Walk"), ("Wolf", "Walk", "Run"), ("Velociraptor", "Walk", "Run"),
@@ -54,6 +98,15 @@ BLENDS = (  # (character, ref motion, tgt motion)
 @lru_cache(maxsize=64)
 def _rig(spec: CharacterSpec) -> Rig:
     return build_rig(spec)
+
+
+def default_character(name: str) -> CharacterSpec:
+    """The default character called ``name``; ``KeyError`` lists the names."""
+    for spec in DEFAULT_CHARACTERS:
+        if spec.name == name:
+            return spec
+    names = ", ".join(c.name for c in DEFAULT_CHARACTERS)
+    raise KeyError(f"no zoo character {name!r} (choose {names})")
 
 
 def _spec(character: CharacterSpec | str) -> CharacterSpec:

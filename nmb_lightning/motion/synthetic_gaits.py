@@ -1,10 +1,10 @@
 """Gait parameters of the procedural zoo and their per-frame tracks.
 
-A :class:`GaitParams` is topology-free (lengths are fractions of the character's leg length,
-rates are per second), so one parameter set can be rendered on any character: that is what
-makes retargeting and blending ground truth possible. Rendering works on *tracks*: every
-numeric parameter as a per-frame array, constant for a plain clip and eased from one set to
-another for a blend.
+A :class:`GaitParams` is topology-free (lengths are fractions of the character's leg length, turn
+radii of its span, rates are per second), so one parameter set can be rendered on any character:
+that is what makes retargeting and blending ground truth possible. Rendering works on *tracks*:
+every numeric parameter as a per-frame array, constant for a plain clip and eased from one set
+to another for a blend.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from .synthetic_rigs import Rig
 
 @dataclass(frozen=True)
 class GaitParams:
-    """One motion's parameters; every numeric field except the last three can vary per frame."""
+    """One motion's parameters. The fields before ``pattern`` become per-frame tracks (eased in
+    a blend); ``pattern`` and the start (phase, heading, origin) are per clip."""
 
     frequency: float = 0.9  # cycles per second (strides, breaths or strikes)
     duty: float = 0.62  # stance fraction of a foot's cycle
@@ -62,7 +63,8 @@ MOTIONS = tuple(DEFAULT_GAITS)
 
 
 def jitter(gait: GaitParams, rng: np.random.Generator) -> GaitParams:
-    """A take of ``gait``: small random changes of rate, size and style, random start."""
+    """A take of ``gait``: small random changes of rate, size and style; a random start phase,
+    place and heading (within 45 degrees of the character's own facing); turns go either way."""
     u = rng.uniform
     return dataclasses.replace(
         gait,
@@ -74,7 +76,7 @@ def jitter(gait: GaitParams, rng: np.random.Generator) -> GaitParams:
         arm_swing=gait.arm_swing * u(0.8, 1.2),
         look=gait.look * u(0.7, 1.3),
         phase=float(u(0.0, 1.0)),
-        heading=float(u(-180.0, 180.0)),
+        heading=float(u(-45.0, 45.0)),
         origin=(float(u(-2.0, 2.0)), float(u(-2.0, 2.0))),
     )
 

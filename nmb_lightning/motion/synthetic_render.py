@@ -2,8 +2,9 @@
 
 Everything is computed in the rig's design frame (forward +Z at heading 0) over the extended
 timeline of the tracks, vectorised over frames; the clip is then cropped and rotated to the
-character's raw facing. Feet are planted where the body's base path puts them at mid-stance and
-solved for analytically, so stance feet are exactly still and on the ground.
+character's raw facing. The body follows a base path (speed and curvature from the gait); each
+foot's landing spot is predicted at lift-off and the legs are solved analytically for it, so
+stance feet are exactly still and on the ground. Every step is causal in time.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from .synthetic_rigs import Leg, Rig
 FRAME_TIME = 0.0333333  # Truebones' 30 fps, as their files write it
 REACH = 0.95  # fraction of a leg's length the IK is planned to use at most
 STRETCH = 0.98  # a planted foot farther than this fraction of its leg lifts off early
-MAX_REPLANS = 8
+MAX_REPLANS = 8  # passes of early lift-offs per leg and clip
 SNAKE_UNDULATION = 4.5  # snake wave amplitude per degree of sway
 SNAKE_WALK_STRIDE = 0.5  # the stride at which a snake's wave does not slip
 _STYLE = {  # per degree of sway: pelvis yaw, roll, side shift, spine counter-turn and wave;
@@ -33,9 +34,9 @@ _STYLE = {  # per degree of sway: pelvis yaw, roll, side shift, spine counter-tu
 }
 _FOLD = (70.0, -140.0, 120.0)  # wing folding yaw per wing joint (deg, left side)
 _ARMS = {  # carry-down (deg), swing share, strike raise (deg), elbow axis, gain, mirrored
-    "human": (70.0, 1.0, 75.0, "Y", -1.0, True),
-    "small": (0.0, 0.5, 40.0, "X", -0.5, False),
-    "claws": (0.0, 0.15, 35.0, "Y", 0.5, True),
+    "human": (70.0, 1.0, 75.0, "Y", -1.0, True),  # T-pose arms hang down and swing
+    "small": (0.0, 0.5, 40.0, "X", -0.5, False),  # a raptor's forelimbs
+    "claws": (0.0, 0.15, 35.0, "Y", 0.5, True),  # a scorpion's pedipalps
 }
 
 
@@ -100,8 +101,8 @@ def _strike_wave(phi: np.ndarray) -> np.ndarray:
 
 # --- legged creatures ---------------------------------------------------------------------------
 def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
+    """Local rotations (F, J, 3, 3) and root path (F, 3): body first, then each leg's IK."""
     n_ext, length = len(phi), rig.length
-    frames = np.arange(n_ext, dtype=np.float64)
     origin = np.asarray(tr.start.origin) * length
     base = np.zeros((n_ext, 3))
     base[:, 0] = origin[0] + integrate(speed * np.sin(psi), tr.pad, dt)
@@ -110,10 +111,10 @@ def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray,
     theta = 2.0 * np.pi * phi
     style = _STYLE[rig.spec.plan]
     sway = tr["sway"] * rig.spec.sway_gain
-    strike = tr["strike"] * _strike_wave(phi)
+    lunge = 0.15 * length * tr["strike"] * _strike_wave(phi)
     heading = yaw_matrix(psi)
-    shove = np.stack([style["shift"] * sway * length * np.sin(theta), np.zeros(n_ext),
-                      0.15 * length * strike], axis=-1)
+    shove = np.stack([style["shift"] * sway * length * np.sin(theta), np.zeros(n_ext), lunge],
+                     axis=-1)
     root = base + np.einsum("fab,fb->fa", heading, shove)
     drop = tr["crouch"] + tr["bob"] * (0.5 - 0.5 * np.cos(2.0 * theta))
     root[:, 1] = rig.offsets[0, 1] - length * drop - _reach_drop(rig, tr)
@@ -134,7 +135,7 @@ def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray,
     g_rot, g_pos = forward_kinematics(local, translations, rig.parents)
     for leg, offset in zip(rig.legs, tr.leg_offsets.T, strict=True):
         phi_leg = np.maximum.accumulate(phi + offset)
-        _solve_leg(rig, leg, tr, phi_leg, frames, base, psi, g_rot, g_pos, local)
+        _solve_leg(rig, leg, tr, phi_leg, base, psi, g_rot, g_pos, local)
     return local, root
 
 
@@ -200,19 +201,20 @@ def _secondary(rig: Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) ->
 
 
 def _limbs(rig: Rig, tr: Tracks, phi, local: np.ndarray) -> None:
+    """Arms swing against the legs and strike in turn; pincers snap; feelers wave."""
     theta = 2.0 * np.pi * phi
-    carry, share, lift, axis, gain, by_side = _ARMS.get(rig.spec.arms, _ARMS["small"])
-    strike, swing = tr["strike"], share * tr["arm_swing"]
-    for j in rig.roles.get("arm_upper", ()):
-        s = rig.side[j]
-        hit = strike * _strike_wave(phi + (0.5 if s < 0 else 0.0))
-        local[:, j] = (axis_rotation("X", np.deg2rad(s * swing * np.cos(theta) - lift * hit))
-                       @ axis_rotation("Z", np.deg2rad(-s * carry)))
-    for j in rig.roles.get("arm_lower", ()):
-        s = rig.side[j]
-        hit = strike * _strike_wave(phi + (0.5 if s < 0 else 0.0))
-        bend = 20.0 + 0.3 * swing * (1.0 + np.sin(theta)) + 50.0 * hit
-        local[:, j] = axis_rotation(axis, np.deg2rad(bend * gain * (s if by_side else 1.0)))
+    strike = tr["strike"]
+    if "arm_upper" in rig.roles:
+        carry, share, raise_deg, axis, gain, mirrored = _ARMS[rig.spec.arms]
+        swing = share * tr["arm_swing"]
+        for upper, lower in zip(rig.roles["arm_upper"], rig.roles["arm_lower"], strict=True):
+            s = rig.side[upper]
+            hit = strike * _strike_wave(phi + (0.5 if s < 0 else 0.0))
+            local[:, upper] = (
+                axis_rotation("X", np.deg2rad(s * swing * np.cos(theta) - raise_deg * hit))
+                @ axis_rotation("Z", np.deg2rad(-s * carry)))
+            bend = 20.0 + 0.3 * swing * (1.0 + np.sin(theta)) + 50.0 * hit
+            local[:, lower] = axis_rotation(axis, np.deg2rad(bend * gain * (s if mirrored else 1)))
     for j in rig.roles.get("pincer", ()):
         snap = 8.0 + 25.0 * strike * (0.5 - 0.5 * np.cos(4.0 * theta))
         local[:, j] = axis_rotation("Y", np.deg2rad(rig.side[j] * snap))
@@ -242,28 +244,30 @@ def _wings(rig: Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
         local[:, j] = _ypr(-30.0 * rig.side[j] * fold, 0.0, 0.0)
 
 
-def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, frames, base, psi, g_rot, g_pos,
+def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, base, psi, g_rot, g_pos,
                local: np.ndarray) -> None:
     """Plant the foot, then solve thigh and shin analytically; the foot stays rigid.
 
-    A planted foot that the body has carried out of reach lifts off early (then its next landing
-    is predicted from that moment), as an animal steps when its leg is stretched; each pass
-    only changes what follows the new lift-off, so a few passes settle it.
+    A planted foot that the body has left behind out of reach lifts off early (its next landing
+    is then predicted from that moment), as an animal steps when its leg is stretched; each pass
+    only changes what follows the new lift-off, so a few passes settle it. A landing spot still
+    out of reach ahead (the body slowing down) is reached for until the body arrives.
     """
     contact = (rig.rest[leg.contact] - rig.rest[0])[[0, 2]]
     lever = rig.rest[leg.distal] - rig.rest[leg.contact]
     clearance = min(rig.length, rig.rest[leg.upper, 1])  # sprawled legs lift less
     hip = g_pos[:, leg.upper]
     l1, l2 = (np.linalg.norm(rig.offsets[j]) for j in (leg.lower, leg.distal))
-    forced = np.zeros(len(frames), dtype=bool)
+    forced = np.zeros(len(phi_leg), dtype=bool)
     for _ in range(MAX_REPLANS):
-        foot, foot_yaw, swing, swinging = _foot_path(phi_leg, tr, frames, base, psi, contact,
-                                                     rig, forced)
+        foot, foot_yaw, swing, swinging = _foot_path(phi_leg, tr, base, psi, contact, rig, forced)
         foot[:, 1] = tr["lift"] * clearance * np.sin(np.pi * swing)
         curl = -20.0 * np.sin(np.pi * swing) * np.clip(tr["lift"] / 0.1, 0.0, 1.0)
         distal_rot = yaw_matrix(foot_yaw) @ axis_rotation("X", np.deg2rad(curl))
         target = foot + distal_rot @ lever
-        over = ~swinging & (np.linalg.norm(target - hip, axis=-1) > STRETCH * (l1 + l2))
+        reach = target - hip
+        trailing = reach[:, 0] * np.sin(psi) + reach[:, 2] * np.cos(psi) < 0.0
+        over = ~swinging & trailing & (np.linalg.norm(reach, axis=-1) > STRETCH * (l1 + l2))
         first = over & ~np.concatenate([[False], over[:-1]])
         if not first.any():
             break
@@ -278,7 +282,7 @@ def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, frames, base, psi, g_rot
     local[:, leg.distal] = np.swapaxes(lower, -1, -2) @ distal_rot
 
 
-def _foot_path(phi_leg, tr: Tracks, frames, base, psi, contact_xz, rig: Rig, forced):
+def _foot_path(phi_leg, tr: Tracks, base, psi, contact_xz, rig: Rig, forced):
     """Foot ground position (F, 3), heading (F,), swing progress (F,; 0 in stance) and the
     swing mask (F,).
 
@@ -294,8 +298,9 @@ def _foot_path(phi_leg, tr: Tracks, frames, base, psi, contact_xz, rig: Rig, for
     per_frame = np.gradient(phi_leg)
     up = (u >= tr["duty"] - 0.5 * per_frame) | forced
     swinging = np.maximum.accumulate(step + 0.5 * up) > step  # latched until the next step
-    index = np.arange(len(frames))
-    lifts = swinging & ~np.concatenate([[False], swinging[:-1]])
+    index = np.arange(len(phi_leg))
+    same_step = np.concatenate([[False], step[1:] == step[:-1]])
+    lifts = swinging & ~(np.concatenate([[False], swinging[:-1]]) & same_step)
     last = np.maximum.accumulate(np.where(lifts, index, 0))  # latest lift-off frame
     prev = np.maximum.accumulate(np.where(lifts, np.concatenate([[0], last[:-1]]), 0))
 
@@ -311,7 +316,7 @@ def _foot_path(phi_leg, tr: Tracks, frames, base, psi, contact_xz, rig: Rig, for
     start = np.where(swinging, prev, last)  # where the foot is planted / took off from
     swing = np.where(swinging, np.clip((u - u[last]) / (1.0 - u[last]), 0.0, 1.0), 0.0)
     e = smoothstep(swing)
-    foot = np.zeros((len(frames), 3))
+    foot = np.zeros((len(phi_leg), 3))
     foot[:, 0] = land_x[start] + e * (land_x[last] - land_x[start])
     foot[:, 2] = land_z[start] + e * (land_z[last] - land_z[start])
     return foot, yaw[start] + e * (yaw[last] - yaw[start]), swing, swinging

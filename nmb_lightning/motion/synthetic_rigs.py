@@ -237,7 +237,8 @@ _HIND_LEGS = {
     "ungulate": [("Thigh", (0.13, -0.06, 0)), ("Calf", (0, -0.30, 0.14)),
                  ("HorseLink", (0, -0.32, -0.16)), ("Hoof", (0, -0.28, 0.02)),
                  ("HoofNub", (0, -0.04, 0.06))],
-    "sprawled": [("Thigh", (0.20, 0, -0.02)), ("Calf", (0.6, 0.15, 0)), ("Foot", (0.15, -1.0, 0.05))],
+    "sprawled": [("Thigh", (0.20, 0, -0.02)), ("Calf", (0.6, 0.15, 0)),
+                 ("Foot", (0.15, -1.0, 0.05))],
 }
 _FRONT_LEGS = {
     "digitigrade": [("Clavicle", (0.10, -0.10, 0.05)), ("UpperArm", (0, -0.12, -0.04)),
@@ -322,8 +323,8 @@ def _arthropod(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
             joints = [(f"{p}Thigh", (0.15 * b / h, 0.0, z[i] / h)),
                       (f"{p}Calf", d * 0.8 * reach[i] + (0, 0.9, 0)),
                       (f"{p}Foot", d * 0.7 * reach[i] + (0, -1.7, 0))]
-            joints += ([(f"{p}FootNub", d * 0.35 + (0, -0.2, 0))] if spec.toes < 2 else
-                       [(f"{p}Toe", d * 0.2 + (0, -0.12, 0)), (f"{p}ToeNub", d * 0.2 + (0, -0.08, 0))])
+            tarsus = [(f"{p}Toe", d * 0.2 + (0, -0.12, 0)), (f"{p}ToeNub", d * 0.2 + (0, -0.08, 0))]
+            joints += tarsus if spec.toes > 1 else [(f"{p}FootNub", d * 0.35 + (0, -0.2, 0))]
             _leg(t, root, joints, s, h, d * 0.3 + (0, 1, 0), i)
         _arthropod_limbs(t, root, head, spec, tag, s, h, b)
     if spec.abdomen:
@@ -349,10 +350,9 @@ def _arthropod_limbs(t: _Tree, root: str, head: str, spec: CharacterSpec, tag: s
                       + [seg] * (spec.antennae - 1), "antenna", s)
         t.add(f"{tip}Nub", tip, seg, side=s)
     if spec.arms == "palps":
-        tip = t.chain(head, [f"BN_Palp_{tag}_01", f"BN_Palp_{tag}_02"],
-                      [_mirror((0.1 * b, 0.0, 0.08 * b), s), _mirror((0.05 * b, -0.4 * h, 0.15 * b), s)],
-                      "palp", s)
-        t.add(f"{tip}Nub", tip, (0.0, -0.3 * h, 0.1 * b), side=s)
+        offs = [_mirror((0.1 * b, 0.0, 0.08 * b), s), _mirror((0.05 * b, -0.4 * h, 0.15 * b), s)]
+        tip = t.chain(head, [f"BN_Palp_{tag}_01", f"BN_Palp_{tag}_02"], offs, "palp", s)
+        t.add(f"{tip}Nub", tip, (0.0, -0.15 * h, 0.15 * b), side=s)
     if spec.arms == "claws":
         hand = t.chain(root, [f"Bip01_{tag}_{n}" for n in ("UpperArm", "Forearm", "Hand")],
                        [_mirror(v, s) for v in ((0.15 * b, 0.0, 0.3 * b),
@@ -436,7 +436,7 @@ def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> R
 
 
 def _stride_unit(legs: tuple[Leg, ...], offsets: np.ndarray, rest: np.ndarray) -> float:
-    """Mean IK leg length, capped where legs reach mostly sideways (arthropods): 2.5 times the
+    """Mean IK leg length, capped where legs reach mostly sideways (arthropods): twice the
     smallest fore-aft sweep a foot has with the body lowered by at most 40 %."""
     sweeps, lengths = [], []
     for g in legs:
@@ -444,7 +444,7 @@ def _stride_unit(legs: tuple[Leg, ...], offsets: np.ndarray, rest: np.ndarray) -
         dx, dy, dz = np.abs(rest[g.upper] - rest[g.distal])
         sweeps.append(np.sqrt(max((0.95 * full) ** 2 - dx**2 - (0.6 * dy) ** 2, 0.0)) - dz)
         lengths.append(full)
-    return float(min(np.mean(lengths), 2.5 * max(min(sweeps), 0.0)))
+    return float(min(np.mean(lengths), 2.0 * max(min(sweeps), 0.0)))
 
 
 def _make_leg(d: dict, index: dict[str, int], rest: np.ndarray, order: list[str], kids) -> Leg:
@@ -457,52 +457,3 @@ def _make_leg(d: dict, index: dict[str, int], rest: np.ndarray, order: list[str]
     pole = np.asarray(d["pole"], dtype=np.float64)
     return Leg(side=d["side"], pair=d["pair"], upper=index[d["upper"]], lower=index[d["lower"]],
                distal=index[d["distal"]], contact=contact, pole=pole / np.linalg.norm(pole))
-
-
-DEFAULT_CHARACTERS: tuple[CharacterSpec, ...] = (
-    CharacterSpec("Velociraptor", "bipeds", "biped", 90.0, facing_deg=90.0, feet="digitigrade",
-                  spine=3, neck=3, neck_deg=40.0, torso_deg=80.0, body_length=1.1, tail=8,
-                  tail_length=1.6, toes=2, arms="small", jaw=True, sway_gain=1.2),
-    CharacterSpec("Goblin", "bipeds", "biped", 95.0, facing_deg=-90.0, spine=3, neck=1,
-                  neck_deg=5.0, arms="human", root="Hips", position_channels=True),
-    CharacterSpec("Chick", "bipeds", "biped", 15.0, facing_deg=180.0, feet="tiny", spine=1,
-                  neck=0, torso_deg=50.0, body_length=0.8, cadence=1.6),
-    CharacterSpec("Wolf", "quadrupeds", "quadruped", 60.0, facing_deg=0.0, feet="digitigrade",
-                  spine=3, neck=2, neck_deg=55.0, body_length=1.3, tail=5, tail_length=0.9,
-                  tail_deg=-25.0, jaw=True, walk_pattern="wave", run_pattern="gallop"),
-    CharacterSpec("Pony", "quadrupeds", "quadruped", 120.0, facing_deg=-135.0, feet="ungulate",
-                  spine=3, neck=3, neck_deg=35.0, body_length=1.1, tail=4, tail_length=0.6,
-                  tail_deg=-50.0, cadence=0.8, walk_pattern="wave", run_pattern="gallop",
-                  position_channels=True),
-    CharacterSpec("Gecko", "quadrupeds", "quadruped", 7.0, facing_deg=30.0, feet="sprawled",
-                  spine=3, neck=1, neck_deg=70.0, body_length=4.0, tail=10, tail_length=6.0,
-                  tail_deg=-2.0, toes=2, jaw=True, cadence=1.4, sway_gain=2.5),
-    CharacterSpec("Beetle", "millipeds", "arthropod", 8.0, facing_deg=-90.0, legs=6,
-                  body_length=4.0, antennae=2, abdomen=1, cadence=2.0),
-    CharacterSpec("Stickbug", "millipeds", "arthropod", 6.0, facing_deg=60.0, legs=6,
-                  body_length=8.0, reach=1.6, antennae=3, abdomen=3, cadence=1.6),
-    CharacterSpec("Tarantula", "millipeds", "arthropod", 10.0, facing_deg=180.0, legs=8,
-                  body_length=3.0, reach=1.4, arms="palps", abdomen=2, cadence=1.8),
-    CharacterSpec("Deathstalker", "millipeds", "arthropod", 9.0, facing_deg=90.0, legs=8,
-                  body_length=3.5, reach=1.1, arms="claws", abdomen=1, tail=6, tail_length=1.5,
-                  cadence=1.7),
-    CharacterSpec("Viper", "snakes", "snake", 150.0, facing_deg=-45.0, spine=5, tail=8),
-    CharacterSpec("Boa", "snakes", "snake", 400.0, facing_deg=120.0, spine=12, tail=18,
-                  root="Hips", cadence=0.7),
-    CharacterSpec("Raven", "flying", "biped", 25.0, facing_deg=-90.0, feet="digitigrade",
-                  spine=2, neck=2, neck_deg=20.0, torso_deg=45.0, body_length=0.9, tail=2,
-                  tail_length=0.8, tail_deg=10.0, toes=2, wings=4, wing_span=2.4, jaw=True,
-                  redundant_root=True, cadence=1.5, wingbeat=4.0),
-    CharacterSpec("Wyvern", "flying", "biped", 150.0, facing_deg=0.0, feet="digitigrade",
-                  spine=3, neck=5, neck_deg=45.0, torso_deg=75.0, body_length=1.2, tail=10,
-                  tail_length=2.0, toes=3, wings=3, wing_span=1.8, wing_fingers=2, jaw=True,
-                  cadence=0.6, wingbeat=1.2),
-)
-
-
-def default_character(name: str) -> CharacterSpec:
-    """The default character called ``name``; ``KeyError`` lists the names."""
-    for spec in DEFAULT_CHARACTERS:
-        if spec.name == name:
-            return spec
-    raise KeyError(f"no zoo character {name!r} (choose {', '.join(c.name for c in DEFAULT_CHARACTERS)})")
