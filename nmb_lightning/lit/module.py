@@ -51,8 +51,8 @@ class NMBLitModule(L.LightningModule):
     """
 
     def __init__(self, net: MotionAutoencoder, optimizer: Callable,
-                 scheduler: Callable | None = None, diffusion_steps: int = 100, lambda_rot: float = 1.0, nan_policy: str = "skip",
-                 compile: bool = False):
+                 scheduler: Callable | None = None, diffusion_steps: int = 100,
+                 lambda_rot: float = 1.0, nan_policy: str = "skip", compile: bool = False):
         super().__init__()
         if nan_policy not in ("skip", "stop"):
             raise ValueError(f"nan_policy must be 'skip' or 'stop', got {nan_policy!r}")
