@@ -18,4 +18,5 @@ bucket: false            # batch similar joint counts together
 temporal_window: 31
 tpose_row: self          # self (NMB) | window (AnyTop)
 max_joints: 143
+epoch_size: null         # samples per epoch (null: one per clip, as the reference)
 preprocess_workers: 2

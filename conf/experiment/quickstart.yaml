@@ -3,6 +3,7 @@
 # in under 15 minutes.
 data:
   batch_size: 8
+  bucket: true           # similar joint counts per batch: less padding, faster steps
 model:
   net:
     d: 64
@@ -12,13 +13,13 @@ model:
   optimizer:
     lr: 5.0e-4
   scheduler:
-    step_size: 1000
-    gamma: 0.9
+    step_size: 200
+    gamma: 0.8
 trainer:
-  max_steps: 1500
-  val_check_interval: 250
-  limit_val_batches: 10
-  log_every_n_steps: 25
+  max_steps: 600
+  val_check_interval: 100
+  limit_val_batches: 4
+  log_every_n_steps: 10
 callbacks:
   model_checkpoint:
-    every_n_train_steps: 500
+    every_n_train_steps: 200

@@ -3,4 +3,4 @@ defaults:
   - default
 accelerator: cpu
 devices: 2
-strategy: ddp_spawn
+strategy: ddp

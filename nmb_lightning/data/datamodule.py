@@ -65,7 +65,7 @@ class MotionDataModule(L.LightningDataModule):
                  num_workers: int = 0, balanced: bool = True, augment: float = 0.0,
                  bucket: bool = False, temporal_window: int = 31, tpose_row: str = "self",
                  max_joints: int = 143, preprocess_workers: int = 1, pin_memory: bool = False,
-                 drop_last: bool = True):
+                 drop_last: bool = True, epoch_size: int | None = None):
         super().__init__()
         self.save_hyperparameters()
         self.data_dir = Path(data_dir).expanduser() if data_dir else default_data_dir()
@@ -129,7 +129,7 @@ class MotionDataModule(L.LightningDataModule):
         rank, world = self._rank()
         ds = self.train_set
         sampler = BalancedSampler([c.character for c in ds.clips], h.seed, rank, world,
-                                  balanced=h.balanced)
+                                  balanced=h.balanced, epoch_size=h.epoch_size)
         # Its own generator: creating an iterator must not draw from the global RNG, which the
         # training step uses (and checkpoints restore) for noise and timesteps.
         common = dict(num_workers=h.num_workers, collate_fn=self._collate(),

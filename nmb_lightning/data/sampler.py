@@ -25,16 +25,17 @@ def balanced_weights(characters: list[str]) -> torch.Tensor:
 
 
 class BalancedSampler(Sampler[tuple[int, int]]):
-    """Weighted sampling with replacement; ``len(dataset)`` draws per epoch in total.
+    """Weighted sampling with replacement; ``epoch_size`` (default ``len(dataset)``) draws per
+    epoch over all ranks.
     Yields ``(index, item_seed)``; Lightning calls :meth:`set_epoch` every epoch."""
 
     def __init__(self, characters: list[str], seed: int = 0, rank: int = 0, world_size: int = 1,
-                 balanced: bool = True):
+                 balanced: bool = True, epoch_size: int | None = None):
         self.weights = (balanced_weights(characters) if balanced
                         else torch.ones(len(characters), dtype=torch.double))
         self.seed, self.rank, self.world_size = seed, rank, world_size
         self.epoch = 0
-        self.num_samples = max(1, len(characters) // world_size)
+        self.num_samples = max(1, (epoch_size or len(characters)) // world_size)
         self._skip = 0
 
     def set_epoch(self, epoch: int) -> None:

@@ -14,7 +14,22 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .dropout import FastDropout, fast_dropout
+
 NEG = -1e9
+
+
+def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor, p: float,
+           training: bool) -> torch.Tensor:
+    """softmax(q kᵀ/√d + mask) v with dropout p on the probabilities while training.
+
+    Without dropout this is PyTorch's fused kernel; with it, the probabilities are dropped by
+    :func:`fast_dropout` (the fused CPU path would draw a Bernoulli per attention weight).
+    """
+    if not training or p <= 0:
+        return F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+    scores = (q @ k.transpose(-1, -2)) / math.sqrt(q.shape[-1]) + mask
+    return fast_dropout(torch.softmax(scores, dim=-1), p, True) @ v
 
 
 class RelationTables(nn.Module):
@@ -56,7 +71,7 @@ class SpatialAttention(nn.Module):
         self.heads, self.dh, self.bias_form = heads, d // heads, bias_form
         self.qkv = nn.Linear(d, 3 * d)
         self.out = nn.Linear(d, d)
-        self.drop = nn.Dropout(dropout)
+        self.drop = FastDropout(dropout)
         self.p = dropout
         self.tables = tables if tables is not None else RelationTables(d, heads)
 
@@ -81,8 +96,7 @@ class SpatialAttention(nn.Module):
         allowed = allowed | torch.eye(j, dtype=torch.bool, device=h.device)
         mask = torch.zeros(b, j, j, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
         attn_mask = bias / math.sqrt(self.dh) + mask[:, None, None]
-        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask,
-                                              dropout_p=self.p if self.training else 0.0)
+        attn = attend(q, k, v, attn_mask, self.p, self.training)
         attn = attn.permute(0, 1, 3, 2, 4).reshape(b, t, j, d)  # (B, T, J, H·dh)
         return self.drop(self.out(attn))
 
@@ -95,7 +109,7 @@ class TemporalAttention(nn.Module):
         self.heads, self.dh = heads, d // heads
         self.qkv = nn.Linear(d, 3 * d)
         self.out = nn.Linear(d, d)
-        self.drop = nn.Dropout(dropout)
+        self.drop = FastDropout(dropout)
         self.p = dropout
 
     def forward(self, h: torch.Tensor, temporal_mask: torch.Tensor) -> torch.Tensor:
@@ -104,7 +118,6 @@ class TemporalAttention(nn.Module):
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 2, 4, 1, 5)
         allowed = temporal_mask | torch.eye(t, dtype=torch.bool, device=h.device)
         mask = torch.zeros(b, t, t, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
-        attn = F.scaled_dot_product_attention(q, k, v, attn_mask=mask[:, None, None],
-                                              dropout_p=self.p if self.training else 0.0)
+        attn = attend(q, k, v, mask[:, None, None], self.p, self.training)
         attn = attn.permute(0, 3, 1, 2, 4).reshape(b, t, j, d)  # (B, J, H, T, dh) -> (B, T, J, d)
         return self.drop(self.out(attn))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from .dropout import FastDropout
+
 
 def sinusoidal(positions: torch.Tensor, dim: int) -> torch.Tensor:
     """(..., dim) embedding, cosines first: φ_i = p / 10000^(i/(half-1)) (spec C.6)."""
@@ -33,7 +35,7 @@ class EnrichmentBlock(nn.Module):
         self.joint = nn.Linear(f, d)
         self.rest_root = nn.Linear(f, d)
         self.rest_joint = nn.Linear(f, d)
-        self.names = nn.Sequential(nn.Dropout(name_dropout), nn.Linear(name_dim, d))
+        self.names = nn.Sequential(FastDropout(name_dropout), nn.Linear(name_dim, d))
         self.d = d
 
     @staticmethod

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from .dropout import FastDropout
+
 from .attention import RelationTables, SpatialAttention, TemporalAttention
 
 
@@ -16,7 +18,7 @@ class SemanticModulation(nn.Module):
         self.gate = nn.Sequential(nn.Linear(2 * d, d), nn.LayerNorm(d), nn.GELU(), nn.Linear(d, d))
         self.value = nn.Linear(d, d)
         self.out = nn.Linear(d, d)
-        self.drop = nn.Dropout(dropout)
+        self.drop = FastDropout(dropout)
 
     def forward(self, h: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """h (B, T, J, d); z (B, T, d), one code per frame, broadcast over joints."""
@@ -47,8 +49,8 @@ class STTLayer(nn.Module):
         if modulation:
             self.modulation = SemanticModulation(d, dropout)
             self.norm_m = nn.LayerNorm(d)
-        self.ffn = nn.Sequential(nn.Linear(d, ffn), nn.GELU(), nn.Dropout(dropout),
-                                 nn.Linear(ffn, d), nn.Dropout(dropout))
+        self.ffn = nn.Sequential(nn.Linear(d, ffn), nn.GELU(), FastDropout(dropout),
+                                 nn.Linear(ffn, d), FastDropout(dropout))
 
     def forward(self, h: torch.Tensor, cond: dict, temb: torch.Tensor | None = None,
                 z: torch.Tensor | None = None) -> torch.Tensor:

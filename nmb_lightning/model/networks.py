@@ -10,6 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from .dropout import FastDropout
+
 from .attention import RelationTables
 from .embedding import EnrichmentBlock, sinusoidal
 from .layers import STTLayer
@@ -50,7 +52,7 @@ class SemanticEncoder(nn.Module):
         for k in range(head_depth):
             head.append(nn.Linear(d, d))
             if k < head_depth - 1:
-                head += [nn.GELU(), nn.Dropout(dropout)]
+                head += [nn.GELU(), FastDropout(dropout)]
         self.head = nn.Sequential(*head)
 
     def forward(self, x0: torch.Tensor, cond: dict) -> torch.Tensor:

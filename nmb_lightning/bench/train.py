@@ -1,0 +1,104 @@
+"""Training-step throughput and peak memory of the paper architecture (H=128, L=4, batch 10 x 40
+frames) on real Truebones and zoo batches, against the same step padded to 143 joints (how the
+reference batches)."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import resource
+import statistics
+import tempfile
+from pathlib import Path
+
+from . import Result, register
+from .motion import shared_data_dir
+
+JMAX = 143
+
+
+def pad_batch(batch, n_joints: int):
+    """The same batch with joints padded to ``n_joints`` (masks false, std 1)."""
+    import torch.nn.functional as F
+
+    extra = n_joints - batch.motion.shape[2]
+    if extra <= 0:
+        return batch
+    p = lambda t, *pad, v=0: F.pad(t, pad, value=v)  # noqa: E731
+    return type(batch)(
+        p(batch.motion, 0, 0, 0, extra), p(batch.rest, 0, 0, 0, extra), p(batch.names, 0, 0, 0,
+                                                                         extra),
+        p(batch.relations, 0, extra, 0, extra), p(batch.distances, 0, extra, 0, extra),
+        p(batch.mean, 0, 0, 0, extra), p(batch.std, 0, 0, 0, extra, v=1.0),
+        p(batch.joint_mask, 0, extra), batch.frame_mask, batch.lengths, batch.n_joints,
+        batch.crop_start, batch.temporal_mask, batch.characters, batch.clips,
+    )
+
+
+def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
+    import time
+
+    import torch
+
+    from ..data.datamodule import MotionDataModule
+    from ..lit import NMBLitModule
+    from ..model import build_model
+
+    torch.manual_seed(0)
+    dm = MotionDataModule(raw_dir=None, cache_dir=cache_dir, embedder="zeros", batch_size=10)
+    dm.setup()
+    batches = []
+    for b in dm.train_dataloader():
+        batches.append(pad_batch(b, JMAX) if padded else b)
+        if len(batches) == repeats + 1:
+            break
+    module = NMBLitModule(build_model(dm.embedding_dim),
+                          optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4))
+    opt = module.configure_optimizers()
+    module.train()
+    times = []
+    for k, b in enumerate(batches):
+        t0 = time.perf_counter()
+        loss = module._loss(b)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if k:  # the first step warms up
+            times.append(time.perf_counter() - t0)
+    joints = statistics.mean(int(b.motion.shape[2]) for b in batches)
+    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints))
+
+
+def _run(cache_dir: Path, padded: bool, repeats: int) -> tuple[list[float], float, float]:
+    ctx = mp.get_context("spawn")  # a fresh process: its peak RSS is this measurement's own
+    q = ctx.Queue()
+    p = ctx.Process(target=_measure, args=(str(cache_dir), padded, repeats, q))
+    p.start()
+    res = q.get()
+    p.join()
+    return res
+
+
+@register("train")
+def bench_train(repeats: int) -> list[Result]:
+    from ..data.preprocess import preprocess
+    from ..data.zoo import ensure_zoo
+
+    repeats = max(2, min(repeats, 4))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        sources = {"truebones": shared_data_dir() / "truebones",
+                   "zoo": ensure_zoo(Path(tmp) / "data", 0)}
+        for name, raw in sources.items():
+            cache = Path(tmp) / f"cache_{name}"
+            preprocess(raw, cache, embedder="zeros", progress=False, keep_bvh=False)
+            ours, mem, joints = _run(cache, False, repeats)
+            padded, mem_pad, _ = _run(cache, True, repeats)
+            r = Result("train", f"step_{name}", 1 / statistics.median(ours),
+                       1 / max(ours), 1 / min(ours), "steps/s", True,
+                       ratio=statistics.median(padded) / statistics.median(ours),
+                       compared_to=f"padded to {JMAX} joints",
+                       note=(f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}; "
+                             f"peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded step "
+                             f"{statistics.median(padded):.1f} s; targets >= 8x, <= 3 GB"))
+            rows.append(r)
+    return rows
