@@ -15,6 +15,7 @@ seed: 42
 ckpt_path: null        # resume: a checkpoint path (e.g. <run>/checkpoints/last.ckpt)
 deterministic: false   # torch deterministic algorithms (CPU runs then repeat exactly)
 debug_errors: false    # show tracebacks for user errors
+validate_first: false  # one validation before training (a baseline for the loss curve)
 
 hydra:
   run:

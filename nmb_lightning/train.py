@@ -43,6 +43,10 @@ def train(cfg: DictConfig) -> dict[str, float]:
     out = Path(cfg.paths.output_dir)
     OmegaConf.save(cfg, out / "config.yaml", resolve=True)
     try:
+        if cfg.get("validate_first") and not cfg.get("ckpt_path"):
+            first = trainer.validate(module, datamodule=datamodule, verbose=False)
+            if first and trainer.is_global_zero:
+                print(f"initial val/loss: {first[0]['val/loss']:.4f}")
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
     finally:
         for lg in loggers:

@@ -1,6 +1,7 @@
 # @package _global_
 # The main job: a small model on the procedural zoo, sized to finish on a 2-core laptop CPU
 # in under 15 minutes.
+validate_first: true
 data:
   batch_size: 8
   bucket: true           # similar joint counts per batch: less padding, faster steps

@@ -5,9 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .dropout import FastDropout
-
 from .attention import RelationTables, SpatialAttention, TemporalAttention
+from .dropout import FastDropout
 
 
 class SemanticModulation(nn.Module):

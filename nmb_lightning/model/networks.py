@@ -10,9 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .dropout import FastDropout
-
 from .attention import RelationTables
+from .dropout import FastDropout
 from .embedding import EnrichmentBlock, sinusoidal
 from .layers import STTLayer
 

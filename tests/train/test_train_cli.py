@@ -41,8 +41,8 @@ def tiny(cache: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("variant", [["+ablation=wo_rot"], ["+ablation=wo_vel"],
-                                     ["model=anytop"], ["+ablation=none"]],
-                         ids=["wo_rot", "wo_vel", "anytop", "none"])
+                                     ["model=anytop"], ["+ablation=none", "callbacks=ema"]],
+                         ids=["wo_rot", "wo_vel", "anytop", "none_ema"])
 def test_fast_dev_run_variants(cache, tmp_path, variant):
     res = train(tmp_path / "run", *tiny(cache), *variant, "debug=fdr", "logger=none")
     assert "run directory" in res.stdout
@@ -102,3 +102,14 @@ def test_user_error_is_one_line(tmp_path):
     assert res.returncode == 2
     assert res.stderr.strip().splitlines()[-1].startswith("error:")
     assert "no dataset cache" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.slow
+def test_ddp_on_two_cpu_processes(cache, tmp_path):
+    """Lightning's DDP (trainer=ddp_cpu, 2 processes) trains and writes one run directory."""
+    run = tmp_path / "run"
+    res = train(run, *tiny(cache), "trainer=ddp_cpu", "trainer.max_steps=2",
+                "trainer.val_check_interval=1000", "logger=csv")
+    assert (run / "checkpoints" / "last.ckpt").exists()
+    assert res.stdout.count("run directory:") == 1  # printed by rank 0 only
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
