@@ -14,12 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..motion import Skeleton, foot_joints_for, truebones_characters
 from ..utils.fs import atomic_write_text
 from .cache import (
-    CACHE_FORMAT,
-    CACHE_VERSION,
     MANIFEST,
     CharacterRecord,
     ClipRecord,
@@ -34,6 +31,7 @@ from .preprocess import (
     Summary,
     _check_out_dir,
     _update_name_embeddings,
+    build_manifest,
     select_subset,
     settings_for,
 )
@@ -108,10 +106,7 @@ def import_anytop(src: str | Path, out_dir: str | Path, *, subset: str = "all",
         results.append(CharacterResult(name, "done", len(clips), sum(len(x) for x in feats),
                                        skipped, input_hash=digest))
     _update_name_embeddings(out_dir, list(good), emb)
-    manifest = {"format": CACHE_FORMAT, "version": CACHE_VERSION, "code_version": __version__,
-                "settings": settings, "raw_dir": str(src), "subset": subset, "characters": good,
-                "skipped": [[r.name, p, w] for r in results for p, w in r.skipped],
-                "empty_characters": {r.name: r.reason for r in results if r.name not in good},
-                "complete": True, "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    manifest = {**build_manifest(settings, src, subset, results, good),
+                "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
     atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return Summary(out_dir, results, time.perf_counter() - t0, True)

@@ -33,8 +33,8 @@ from ..motion import (
     split_ranges,
     truebones_characters,
 )
-from ..motion.canonical import SPLIT_LENGTH, SPLIT_THRESHOLD, canonicalize_with_positions
-from ..motion.features import FOOT_CONTACT_HEIGHT_THRESH, FOOT_CONTACT_VEL_THRESH, extract_features
+from ..motion.canonical import SPLIT_LENGTH, SPLIT_THRESHOLD
+from ..motion.features import FOOT_CONTACT_HEIGHT_THRESH, FOOT_CONTACT_VEL_THRESH
 from ..utils.fs import atomic_write_text
 from .cache import (
     CACHE_FORMAT,
@@ -261,8 +261,7 @@ def process_character(job: _Job) -> CharacterResult:
                 if b - a < 2:
                     result.skipped.append((rel(f), f"slice [{a}, {b}) has fewer than 2 frames"))
                     continue
-                canon, pos = canonicalize_with_positions(motion.slice(a, b), character.rest)
-                x = _features(canon, pos, character)
+                canon, x = character.process(motion.slice(a, b))
                 stem = f"{job.name}_{f.stem}_{k}"
                 save_npy(cdir / "clips" / f"{stem}.npy", x.astype(np.float32))
                 if job.keep_bvh:
@@ -317,12 +316,6 @@ def _count_write() -> None:
         os.kill(os.getpid(), signal.SIGKILL)
 
 
-def _features(canon, positions, character: Character) -> np.ndarray:
-    r = character.rest
-    return extract_features(positions, canon.rotations, canon.parents, list(r.face_joints),
-                            list(r.foot_joints), yaw_deg=r.yaw_deg)
-
-
 def _empty(result: CharacterResult, reason: str, t0: float) -> CharacterResult:
     result.status, result.reason = "empty", reason
     result.seconds = time.perf_counter() - t0
@@ -369,7 +362,19 @@ def preprocess(
     names_changed = _update_name_embeddings(out_dir, list(good), emb)
     changed = names_changed or any(r.status == "done" for r in results) or (
         old_manifest is None or old_manifest.get("characters") != good)
-    manifest = {
+    manifest = build_manifest(settings, raw_dir, subset, results, good)
+    if changed or old_manifest is None or {k: v for k, v in old_manifest.items()
+                                           if k != "created"} != manifest:
+        manifest["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+        atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+    return Summary(out_dir, results, time.perf_counter() - t0, changed, t_jobs)
+
+
+def build_manifest(settings: dict, raw_dir: Path, subset: str, results: list[CharacterResult],
+                   good: dict[str, str]) -> dict:
+    """The cache's manifest: what made it, which characters it holds (name → input hash) and
+    what was skipped."""
+    return {
         "format": CACHE_FORMAT, "version": CACHE_VERSION, "code_version": __version__,
         "settings": settings, "raw_dir": str(raw_dir), "subset": subset,
         "inputs_hash": hashlib.sha256(json.dumps(good, sort_keys=True).encode()).hexdigest()[:32],
@@ -378,11 +383,6 @@ def preprocess(
         "empty_characters": {r.name: r.reason for r in results if r.name not in good},
         "complete": True,
     }
-    if changed or old_manifest is None or {k: v for k, v in old_manifest.items()
-                                           if k != "created"} != manifest:
-        manifest["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-        atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
-    return Summary(out_dir, results, time.perf_counter() - t0, changed, t_jobs)
 
 
 def _check_out_dir(out_dir: Path, settings: dict, overwrite: bool) -> dict | None:

@@ -16,7 +16,6 @@ from .schedule import NoiseSchedule
 Model = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
-
 def predicted_noise(x_t: torch.Tensor, x0_hat: torch.Tensor, abar: float) -> torch.Tensor:
     """ε̂ = (√(1/ᾱ) x_t − x̂0) / √(1/ᾱ − 1)."""
     return (np.sqrt(1.0 / abar) * x_t - x0_hat) / np.sqrt(1.0 / abar - 1.0)

@@ -77,15 +77,21 @@ class Character:
     def canonical(self, motion: Motion) -> Motion:
         return canonicalize(motion, self.rest)
 
-    def features(self, motion: Motion, canonical: bool = True) -> np.ndarray:
-        """Features (F-1, J, 13) of a clip of this character."""
+    def process(self, motion: Motion, canonical: bool = True) -> tuple[Motion, np.ndarray]:
+        """The clip as features are computed from it (canonical unless told otherwise) and its
+        features (F-1, J, 13)."""
         if canonical:
             motion, positions = canonicalize_with_positions(motion, self.rest)
         else:
             positions = motion.global_positions()
-        return extract_features(positions, motion.rotations, motion.parents,
-                                list(self.rest.face_joints), list(self.rest.foot_joints),
-                                yaw_deg=self.rest.yaw_deg)
+        feats = extract_features(positions, motion.rotations, motion.parents,
+                                 list(self.rest.face_joints), list(self.rest.foot_joints),
+                                 yaw_deg=self.rest.yaw_deg)
+        return motion, feats
+
+    def features(self, motion: Motion, canonical: bool = True) -> np.ndarray:
+        """Features (F-1, J, 13) of a clip of this character."""
+        return self.process(motion, canonical)[1]
 
 
 @lru_cache(maxsize=64)
