@@ -1,5 +1,6 @@
 # python -m nmb_lightning.train [group=option ...] [key=value ...]
 defaults:
+  - _self_               # first: the groups below (experiment, debug) override these keys
   - paths: default
   - data: zoo
   - model: nmb
@@ -8,7 +9,6 @@ defaults:
   - callbacks: default
   - experiment: quickstart
   - debug: null
-  - _self_
 
 task_name: train
 seed: 42

@@ -20,10 +20,12 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     or ``HYDRA_FULL_ERROR=1``)."""
     from .data.cache import CacheError
     from .data.preprocess import PreprocessError
+    from omegaconf.errors import MissingMandatoryValue
+
     from .motion import BVHError, FaceJointsError
 
     user_errors = (BVHError, FaceJointsError, CacheError, PreprocessError, FileNotFoundError,
-                   ValueError)
+                   ValueError, MissingMandatoryValue)
     try:
         return task() or 0
     except user_errors as exc:

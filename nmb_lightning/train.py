@@ -24,6 +24,22 @@ def _instantiate_all(cfg: DictConfig | None) -> list:
     return [instantiate(c) for c in (cfg or {}).values() if c is not None and "_target_" in c]
 
 
+def inference_config(cfg: DictConfig, datamodule) -> dict:
+    """What a checkpoint must carry so blending and evaluation can rebuild the model alone."""
+    from . import __version__
+
+    net = OmegaConf.to_container(cfg.model.net, resolve=True)
+    net.pop("_target_", None)
+    data = OmegaConf.to_container(cfg.data, resolve=True)
+    return {"code_version": __version__, "net": net,
+            "diffusion_steps": int(cfg.model.diffusion_steps),
+            "cache_dir": str(datamodule.cache_dir), "embedder": data.get("embedder", "minilm"),
+            "temporal_window": int(data.get("temporal_window", 31)),
+            "tpose_row": data.get("tpose_row", "self"),
+            "max_joints": int(data.get("max_joints", 143)),
+            "data_dir": str(datamodule.data_dir)}
+
+
 def train(cfg: DictConfig) -> dict[str, float]:
     import lightning as L
     from hydra.utils import instantiate
@@ -37,6 +53,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     with open_dict(cfg):
         cfg.model.net.name_dim = datamodule.embedding_dim  # the data decides, never hard-coded
     module = instantiate(cfg.model)
+    module.inference_config = inference_config(cfg, datamodule)
     loggers = _instantiate_all(cfg.get("logger"))
     trainer = instantiate(cfg.trainer, callbacks=_instantiate_all(cfg.get("callbacks")),
                           logger=loggers or False, plugins=[AtomicCheckpointIO()])

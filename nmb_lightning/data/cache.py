@@ -26,7 +26,7 @@ from .. import __version__
 from ..utils.fs import atomic_path, atomic_write_text
 
 CACHE_FORMAT = "nmb-lightning-cache"
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: raw_offsets, rest_rotations, facing
 MANIFEST = "manifest.json"
 NAMES_FILE = "names.npz"
 CHARACTER_FILE = "character.json"

@@ -86,8 +86,10 @@ class MotionDataModule(L.LightningDataModule):
             from .zoo import ensure_zoo
 
             raw = ensure_zoo(self.data_dir, h.zoo_seed)
+        # A cache in the default location is ours to manage: one made by other settings or
+        # another cache version is rebuilt. A cache the user named is never overwritten.
         preprocess(raw, self.cache_dir, workers=h.preprocess_workers, embedder=h.embedder,
-                   progress=False)
+                   progress=False, overwrite=h.cache_dir is None)
 
     def setup(self, stage: str | None = None) -> None:
         if self.cache is not None:

@@ -296,6 +296,10 @@ def process_character(job: _Job) -> CharacterResult:
             "relations": skel.relations().astype(np.int8),
             "distances": skel.distances().astype(np.int8),
             "mean": mean.astype(np.float32), "std": std.astype(np.float32),
+            # to export in the source files' space (spec A.4 undone)
+            "raw_offsets": character.rest.raw_offsets,
+            "rest_rotations": character.rest.global_rotations,
+            "facing": character.rest.facing,
         },
     )
     write_character(job.out_dir, record)

@@ -63,6 +63,9 @@ class NMBLitModule(L.LightningModule):
         self.net = torch.compile(net) if compile else net
         self.schedule = NoiseSchedule.cosine(diffusion_steps)
         self.lambda_rot = lambda_rot
+        # What inference needs to rebuild the network and find its data (set by train.py):
+        # plain data, saved in every checkpoint under "nmb".
+        self.inference_config: dict | None = None
 
     def _loss(self, batch: MotionBatch, generator: torch.Generator | None = None
               ) -> dict[str, torch.Tensor]:
@@ -103,10 +106,13 @@ class NMBLitModule(L.LightningModule):
         # The diffusion noise and timesteps come from the global RNG: saving its state makes a
         # resumed run continue exactly as an uninterrupted one would.
         checkpoint["rng_states"] = _rng_states()
+        if self.inference_config is not None:
+            checkpoint["nmb"] = self.inference_config
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         if "rng_states" in checkpoint:
             _set_rng_states(checkpoint["rng_states"])
+        self.inference_config = checkpoint.get("nmb", self.inference_config)
 
     def configure_optimizers(self):
         opt = self.optimizer_factory(params=self.parameters())

@@ -55,6 +55,7 @@ class RestPose:
         scale: factor applied to raw lengths; ground: height subtracted after scaling.
         face_joints, foot_joints: joint indices; yaw_deg: extra facing yaw (Anaconda).
         source: the rest clip's path.
+        facing, raw_offsets: what exporting back to the source files' space needs.
     """
 
     names: tuple[str, ...]
@@ -67,6 +68,8 @@ class RestPose:
     foot_joints: tuple[int, ...]
     yaw_deg: float = 0.0
     source: str | None = None
+    facing: np.ndarray | None = None  # the yaw r (3, 3) that turned the rest file onto +Z
+    raw_offsets: np.ndarray | None = None  # the rest file's own OFFSETs (J, 3)
 
 
 def build_rest_pose(
@@ -106,6 +109,8 @@ def build_rest_pose(
         foot_joints=tuple(foot_joints),
         yaw_deg=yaw_deg,
         source=tpose.source,
+        facing=r,
+        raw_offsets=tpose.offsets.copy(),
     )
 
 

@@ -1,0 +1,35 @@
+# python -m nmb_lightning.blend ckpt_path=<run>/checkpoints/last.ckpt ref=<clip> tgt=<clip> [...]
+# A clip is a BVH file, a cached clip (Character/stem), or (retargeting reference) a character.
+defaults:
+  - paths: default
+  - _self_
+
+ckpt_path: ???
+ref: ???
+tgt: ???
+overlap: 30              # transition frames
+schedule:                # +schedule=linear|ease|ease2|constant, or schedule.kind=...
+  kind: ease
+  strength: 1.0
+  value: 0.5
+mode: auto               # auto (in_skel when one skeleton, else cross) | in_skel | cross | retarget
+sampler: null            # null: ddim for blends, ddpm for retargeting | ddim | ddpm
+inversion: true          # DDIM-invert the inputs for the starting noise (spec E.2, E.5)
+steps: 100               # diffusion steps; fewer = respaced DDIM (faster, see README)
+seed: 0
+repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition
+reconstruction: hybrid   # hybrid | positions_ik | rotations (see README for their errors)
+refine_steps: 0          # extra Adam IK steps after the one-pass solve
+space: canonical         # canonical | original (the source files' scale and orientation)
+face_joints: null        # unseen skeleton: [r_hip, l_hip, r_shoulder, l_shoulder] joint names
+out_dir: ${hydra:runtime.output_dir}
+gif: true
+mp4: false               # also an MP4 when ffmpeg is on PATH
+device: cpu
+debug_errors: false
+
+hydra:
+  run:
+    dir: ${paths.log_dir}/blend/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  job:
+    chdir: false

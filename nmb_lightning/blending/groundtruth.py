@@ -1,0 +1,127 @@
+"""Retargeting and blending errors against the procedural zoo's exact ground truth.
+
+``python -m nmb_lightning.blending.groundtruth CKPT [--steps 20] [--out FILE.json]``
+
+For every entry of ``ground_truth/index.json`` the model retargets (DDPM) or blends (DDIM with
+inversion), each output is reconstructed in every mode, and compared with the ground-truth clip
+canonicalised on the same character: mean per-joint position error with the root's x/z removed
+(``rr``, canonical units, mean bone = 0.209), and with the integrated trajectory kept
+(``world``). ``exact`` is the floor: each mode on the ground truth's own features.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import read_clip
+from ..motion.reconstruct import MODES, reconstruct
+from .checkpoint import load_checkpoint
+from .pipeline import make_engine
+from .subjects import character_data, open_model_cache, subject_from_raw
+
+
+def _errors(pos: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    n = min(len(pos), len(truth))
+    p, t = pos[:n], truth[:n]
+    world = float(np.linalg.norm(p - t, axis=-1).mean())
+    pr, tr = p.copy(), t.copy()
+    pr[..., [0, 2]] -= pr[:, :1, [0, 2]]
+    tr[..., [0, 2]] -= tr[:, :1, [0, 2]]
+    return {"rr": float(np.linalg.norm(pr - tr, axis=-1).mean()), "world": world}
+
+
+def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None = None,
+             zoo_dir: str | Path | None = None) -> dict:
+    model = load_checkpoint(ckpt)
+    cache = open_model_cache(model.cache_dir)
+    raw = Path(zoo_dir or cache.manifest["raw_dir"])
+    index = json.loads((raw / "ground_truth" / "index.json").read_text())
+    tables = (str(raw / "face_joints.tsv"),)
+    engine = make_engine(model)
+    rows = []
+    for entry in index["entries"][:limit]:
+        t0 = time.perf_counter()
+        if entry["kind"] == "retarget":
+            src = subject_from_raw(raw / entry["src_clip"],
+                                   character_data(cache, entry["src_character"]), raw,
+                                   face_tables=tables)
+            ref_data = character_data(cache, entry["tgt_character"])
+            ref = subject_from_raw(raw / ref_data.record.rest_source, ref_data, raw,
+                                   face_tables=tables)
+            res = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed)
+            on = ref
+        else:
+            data = character_data(cache, entry["character"])
+            ref = subject_from_raw(raw / entry["ref_clip"], data, raw, face_tables=tables)
+            tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw, face_tables=tables)
+            res = engine.blend(ref, tgt, overlap=entry["overlap"], steps=steps, seed=seed)
+            on = ref
+        character = on.extra["character"]
+        canon, truth_feats = character.process(read_clip(raw / entry["gt"]))
+        truth = canon.global_positions()
+        a = on.character.arrays
+        row = {"kind": entry["kind"], "gt": entry["gt"], "joints": on.character.n_joints,
+               "frames": res.timeline.n_out, "seconds": time.perf_counter() - t0}
+        for mode in MODES:
+            gen = reconstruct(res.features[0], a["parents"], a["offsets"], mode)
+            ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
+            row[mode] = {**_errors(gen.positions, truth), "self": gen.position_error,
+                         "exact": _errors(ex.positions, truth)["rr"]}
+        rows.append(row)
+        print(_row_line(row), flush=True)
+    summary = {}
+    for kind in ("retarget", "blend"):
+        sel = [r for r in rows if r["kind"] == kind]
+        if sel:
+            summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel]))
+                                 for k in ("rr", "world", "self", "exact")} for m in MODES}
+    return {"checkpoint": str(ckpt), "steps": steps, "seed": seed, "rows": rows,
+            "summary": summary}
+
+
+def _row_line(r: dict) -> str:
+    cells = "  ".join(f"{m} rr {r[m]['rr']:.3f} self {r[m]['self']:.4f}" for m in MODES)
+    return f"{r['kind']:8s} {Path(r['gt']).stem[:34]:34s} J={r['joints']:2d} {cells}"
+
+
+def table(result: dict) -> str:
+    lines = ["| setting | mode | error vs GT, root-relative | error vs GT, world | "
+             "joints to generated positions | exact-features floor |", "|---|---|---|---|---|---|"]
+    for kind, by_mode in result["summary"].items():
+        for m, v in by_mode.items():
+            lines.append(f"| {kind} | {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['self']:.4f} "
+                         f"| {v['exact']:.2e} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m nmb_lightning.blending.groundtruth",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("ckpt")
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--out", type=Path, default=None)
+    a = p.parse_args(argv)
+    from ..cli import run_user_task
+
+    def task() -> int:
+        res = evaluate(a.ckpt, a.steps, a.seed, a.limit)
+        print(table(res))
+        if a.out:
+            from ..utils.fs import atomic_write_text
+
+            atomic_write_text(a.out, json.dumps(res, indent=1) + "\n")
+        return 0
+
+    return run_user_task(task)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""One call from a checkpoint and two clip references to files on disk (used by the CLI, the
+benchmark and the tests)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import positions_from_features
+from .checkpoint import LoadedModel
+from .engine import BlendEngine, BlendResult
+from .export import Exported, features_to_motion, write_outputs
+from .schedules import Schedule
+from .subjects import Subject, load_subject, open_model_cache
+
+
+@dataclass
+class BlendOutputs:
+    ref: Subject
+    tgt: Subject
+    result: BlendResult
+    exported: list[Exported]
+    files: list[dict[str, Path]]
+    timings: dict[str, float] = field(default_factory=dict)
+    gif: Path | None = None
+
+    @property
+    def pure_ref_error(self) -> float | None:
+        """Mean joint distance between the blend's pure-reference zone and the reference
+        (canonical units) for in-skeleton blends: how well inversion reconstructs the input."""
+        if self.result.timeline.mode != "in_skel":
+            return None
+        s = self.result.timeline.transition[0]
+        if s == 0:
+            return None
+        ref_pos = positions_from_features(self.ref.features)[:s]
+        gen = self.exported[0].reconstruction.positions[:s]
+        return float(np.linalg.norm(gen - ref_pos, axis=-1).mean())
+
+
+def make_engine(model: LoadedModel, device: str = "cpu") -> BlendEngine:
+    c = model.config
+    return BlendEngine(model.net, diffusion_steps=int(c.get("diffusion_steps", 100)),
+                       temporal_window=int(c.get("temporal_window", 31)),
+                       tpose_row=c.get("tpose_row", "self"), max_joints=model.max_joints,
+                       device=device)
+
+
+def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_dir: str | Path,
+                *, overlap: int = 30, schedule: Schedule | None = None, mode: str | None = None,
+                sampler: str | None = None, steps: int = 100, inversion: bool = True,
+                seed: int = 0, repetitions: int = 1, reconstruction: str = "hybrid",
+                refine_steps: int = 0, space: str = "canonical",
+                face_joints: list[str] | None = None, gif: bool = True, mp4: bool = False,
+                side_cache_root: str | Path | None = None, device: str = "cpu",
+                engine: BlendEngine | None = None) -> BlendOutputs:
+    """Blend (or retarget) and write ``blend[_rK].bvh/.npy/.zones.json`` and ``blend.gif``."""
+    out_dir = Path(out_dir)
+    t_all = time.perf_counter()
+    if isinstance(ref, str) or isinstance(tgt, str):
+        cache = open_model_cache(model.cache_dir)
+        side = Path(side_cache_root) if side_cache_root else Path(
+            model.config.get("data_dir", out_dir)) / "cache" / "adhoc"
+        kw = dict(side_cache_root=side, face_joints=face_joints,
+                  embedder=model.config.get("embedder", "minilm"))
+        t0 = time.perf_counter()
+        ref = load_subject(ref, cache, **kw) if isinstance(ref, str) else ref
+        tgt = load_subject(tgt, cache, **kw) if isinstance(tgt, str) else tgt
+        t_load = time.perf_counter() - t0
+    else:
+        t_load = 0.0
+    engine = engine or make_engine(model, device)
+    result = engine.blend(ref, tgt, overlap=overlap, schedule=schedule, mode=mode,
+                          sampler=sampler, steps=steps, repetitions=repetitions, seed=seed,
+                          inversion=inversion)
+    t0 = time.perf_counter()
+    zones = {**result.timeline.zones(), "ref_clip": ref.source, "tgt_clip": tgt.source,
+             "joints": ref.character.record.joint_names, "sampler": result.sampler,
+             "steps": result.steps, "seed": result.seed, "reconstruction": reconstruction,
+             "space": space, "schedule": vars(schedule or Schedule())}
+    exported, files = [], []
+    n_rep = len(result.features)
+    for k in range(n_rep):
+        ex = features_to_motion(result.features[k], ref.character, frame_time=ref.frame_time,
+                                mode=reconstruction, space=space, refine_steps=refine_steps,
+                                source=str(out_dir / "blend.bvh"))
+        stem = "blend" if n_rep == 1 else f"blend_r{k}"
+        files.append(write_outputs(out_dir, stem, ex, result.features[k],
+                                   {**zones, "repetition": k}))
+        exported.append(ex)
+    t_export = time.perf_counter() - t0
+    out = BlendOutputs(ref, tgt, result, exported, files)
+    if gif:
+        t0 = time.perf_counter()
+        out.gif = _write_gif(out, out_dir / "blend.gif", mp4)
+        out.timings["render"] = time.perf_counter() - t0
+    out.timings = {"load": t_load, **result.timings, "export": t_export, **out.timings,
+                   "total": time.perf_counter() - t_all}
+    return out
+
+
+def _write_gif(out: BlendOutputs, path: Path, mp4: bool) -> Path:
+    from ..viz import Panel, save_animation
+
+    tl = out.result.timeline
+    blend = Panel(out.exported[0].reconstruction.positions, out.ref.character.parents,
+                  "retarget" if tl.mode == "retarget" else "blend",
+                  tl.transition if tl.mode != "retarget" else None)
+    tgt_pos = positions_from_features(out.tgt.features)
+    panels = [blend, Panel(tgt_pos, out.tgt.character.parents, "target")]
+    if tl.mode != "retarget":
+        panels.insert(0, Panel(positions_from_features(out.ref.features),
+                               out.ref.character.parents, "reference"))
+    fps = 1.0 / out.ref.frame_time if out.ref.frame_time > 0 else 30.0
+    return save_animation(panels, path, fps=fps, size=240, stride=2, mp4=mp4)[0]
+
+
+def summary_lines(out: BlendOutputs) -> list[str]:
+    r = out.result
+    tl = r.timeline
+    lines = [f"mode {tl.mode}, sampler {r.sampler}, {r.steps} steps, seed {r.seed}, "
+             f"{len(r.features)} repetition(s)",
+             f"reference {out.ref.source} ({out.ref.n_frames} frames, "
+             f"{out.ref.character.n_joints} joints on {out.ref.character.name})",
+             f"target    {out.tgt.source} ({out.tgt.n_frames} frames, "
+             f"{out.tgt.character.n_joints} joints on {out.tgt.character.name})",
+             f"output    {tl.n_out} frames; transition frames {tl.transition[0]}-"
+             f"{tl.transition[1]}"]
+    err = out.pure_ref_error
+    if err is not None:
+        lines.append(f"pure-reference zone vs reference: mean joint error {err:.4f}")
+    lines.append("reconstruction: mean joint distance to the generated positions "
+                 f"{out.exported[0].reconstruction.position_error:.4f}")
+    lines.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in out.timings.items()))
+    for f in out.files:
+        lines.append(f"wrote {f['bvh']}  (+ .npy, .zones.json)")
+    if out.gif:
+        lines.append(f"wrote {out.gif}")
+    return lines

@@ -1,0 +1,184 @@
+"""What a blend is made of: a clip on a character, with everything the model conditions on.
+
+A clip comes from the training cache (``Character/stem`` or a unique ``stem``), from a BVH file
+(canonicalised against its character's rest clip; a folder not in the cache is preprocessed
+on the fly into a side cache, e.g. an unseen human), or is only a character's rest pose
+(``Character``: retargeting needs the skeleton, not a motion).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..data.cache import CacheError, CharacterRecord, MotionCache, open_cache
+from ..data.stats import normalize
+
+REST_ONLY_FRAMES = 2
+
+
+@dataclass
+class CharacterData:
+    """A character's conditions in the model's normalisation."""
+
+    name: str
+    record: CharacterRecord
+    names: np.ndarray  # (J, D) joint-name embeddings
+    mean: np.ndarray
+    std: np.ndarray
+
+    @property
+    def n_joints(self) -> int:
+        return self.record.n_joints
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        return self.record.arrays
+
+    @property
+    def parents(self) -> np.ndarray:
+        return self.record.arrays["parents"]
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return self.record.arrays["offsets"]
+
+    def same_skeleton(self, other: CharacterData) -> bool:
+        return self.record.joint_names == other.record.joint_names and np.array_equal(
+            self.parents, other.parents)
+
+
+@dataclass
+class Subject:
+    """One clip (un-normalised features (T, J, 13)) on one character; ``clip`` None for a
+    rest pose only."""
+
+    character: CharacterData
+    features: np.ndarray
+    clip: str | None
+    frame_time: float
+    source: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.features)
+
+    def sample(self, features: np.ndarray | None = None) -> dict:
+        """A dataset-style sample (normalised) for :func:`~nmb_lightning.data.collate_motion`."""
+        c = self.character
+        x = self.features if features is None else features
+        return {"motion": normalize(x, c.mean, c.std).astype(np.float32),
+                "rest": normalize(c.arrays["rest_features"], c.mean, c.std).astype(np.float32),
+                "names": c.names, "mean": c.mean, "std": c.std,
+                "relations": c.arrays["relations"].astype(np.int64),
+                "distances": c.arrays["distances"].astype(np.int64), "crop_start": 0,
+                "character": c.name, "clip": self.clip or "<rest pose>"}
+
+
+class SubjectError(ValueError):
+    """A clip reference that names nothing usable."""
+
+
+def character_data(cache: MotionCache, name: str, stats_from: MotionCache | None = None
+                   ) -> CharacterData:
+    rec = cache.characters[name]
+    src = rec
+    if stats_from is not None and name in stats_from.characters:
+        other = stats_from.characters[name]
+        if other.joint_names == rec.joint_names:
+            src = other  # the normalisation the model was trained with
+    return CharacterData(name, rec, cache.name_embeddings(name),
+                         src.arrays["mean"].astype(np.float32),
+                         src.arrays["std"].astype(np.float32))
+
+
+def find_cached_clip(cache: MotionCache, spec: str) -> tuple[str, str] | None:
+    """(character, stem) of ``Character/stem`` or a unique stem; None when not in the cache."""
+    if "/" in spec and not spec.endswith(".bvh"):
+        char, stem = spec.split("/", 1)
+        rec = cache.characters.get(char)
+        if rec is not None and any(c.stem == stem for c in rec.clips):
+            return char, stem
+        return None
+    hits = [(n, c.stem) for n, r in cache.characters.items() for c in r.clips if c.stem == spec]
+    return hits[0] if len(hits) == 1 else None
+
+
+def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
+                 face_joints: list[str] | None = None, embedder: str = "minilm") -> Subject:
+    """Resolve a clip reference (see the module docstring)."""
+    hit = find_cached_clip(cache, spec)
+    if hit is not None:
+        char, stem = hit
+        rec = cache.characters[char]
+        clip = next(c for c in rec.clips if c.stem == stem)
+        return Subject(character_data(cache, char), cache.load_clip(char, stem).astype(
+            np.float64), stem, clip.frame_time, f"{cache.root}/{char}/{stem}")
+    if spec in cache.characters:
+        data = character_data(cache, spec)
+        rest = np.repeat(data.arrays["rest_features"][None].astype(np.float64),
+                         REST_ONLY_FRAMES, axis=0)
+        ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
+        return Subject(data, rest, None, ft, f"{spec} rest pose")
+    path = Path(spec).expanduser()
+    if path.suffix.lower() == ".bvh" or path.exists():
+        return _subject_from_bvh(path, cache, side_cache_root, face_joints, embedder)
+    names = ", ".join(sorted(cache.characters)[:8])
+    raise SubjectError(f"{spec}: not a BVH file, a cached clip (Character/stem) or a character "
+                       f"of {cache.root} (e.g. {names})")
+
+
+def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
+                      face_joints: list[str] | None, embedder: str) -> Subject:
+    from ..data.preprocess import preprocess
+
+    if not path.is_file():
+        raise SubjectError(f"{path}: no such BVH file")
+    folder = path.resolve().parent
+    name = folder.name
+    key = hashlib.sha256(f"{folder}|{face_joints}".encode()).hexdigest()[:12]
+    side = side_root / f"{name}-{key}"
+    preprocess(folder, side, embedder=embedder, character=name, face_joints=face_joints,
+               keep_bvh=False, progress=False, overwrite=True)
+    side_cache = open_cache(side)
+    if name not in side_cache.characters:
+        why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
+        raise SubjectError(f"{path}: cannot be prepared ({why})")
+    skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
+    if path.name in skipped:
+        raise SubjectError(f"{path}: {skipped[path.name]}")
+    data = character_data(side_cache, name, stats_from=cache)
+    return subject_from_raw(path, data, folder, face_joints=face_joints)
+
+
+def subject_from_raw(path: Path, data: CharacterData, raw_dir: Path, *,
+                     face_joints: list[str] | None = None,
+                     face_tables: tuple[str, ...] = ()) -> Subject:
+    """A whole raw BVH clip (no 200-frame slicing) of a cached character, canonicalised
+    against the character's rest clip found under ``raw_dir``."""
+    from ..motion import Character, read_clip
+
+    rec = data.record
+    rest = read_clip(Path(raw_dir) / rec.rest_source)
+    character = Character.from_rest_clip(rest, data.name, face_joints, face_tables=face_tables,
+                                         group=rec.group)
+    motion = read_clip(path)
+    if motion.n_frames < 3:
+        raise SubjectError(f"{path}: {motion.n_frames} frame(s); a clip needs at least 3")
+    try:
+        feats = character.features(motion)
+    except ValueError as exc:
+        raise SubjectError(f"{path}: {exc}") from None
+    return Subject(data, feats, Path(path).stem, motion.frame_time, str(path),
+                   {"character": character, "motion": motion})
+
+
+def open_model_cache(cache_dir: Path) -> MotionCache:
+    try:
+        return open_cache(cache_dir)
+    except CacheError as exc:
+        raise CacheError(f"the checkpoint's training cache cannot be used: {exc}") from None

@@ -1,0 +1,138 @@
+"""Schedules, timeline, SLERP, IK and reconstruction on generated data (no model needed)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from nmb_lightning.blending import Schedule, Timeline, slerp
+from nmb_lightning.motion import Character, load_bvh, read_clip
+from nmb_lightning.motion.ik import kabsch, solve_ik, swing
+from nmb_lightning.motion.reconstruct import (
+    MODES,
+    canonical_motion,
+    positions_of,
+    reconstruct,
+    to_original_space,
+)
+from nmb_lightning.motion.synthetic import generate_zoo
+
+
+def test_schedules():
+    lin = Schedule("linear").ramp(30)
+    assert lin[0] == 0 and lin[-1] == 1 and np.allclose(np.diff(lin), 1 / 29)
+    ease = Schedule("ease").ramp(30)
+    u = np.linspace(0, 1, 30)
+    assert np.allclose(ease, 0.5 * (1 - np.cos(np.pi * u)))
+    e2 = Schedule("ease", 2.0).ramp(31)
+    assert np.allclose(e2 + e2[::-1], 1) and np.all(np.diff(e2) >= 0)
+    assert e2[5] < ease[5]  # a stronger ease starts slower
+    assert np.all(Schedule("constant", value=0.3).ramp(7) == 0.3)
+    with pytest.raises(ValueError, match="choose linear, ease, constant"):
+        Schedule("cubic")
+
+
+def test_timeline_zones_and_alpha():
+    tl = Timeline(100, 80, 30, "in_skel")
+    assert tl.n_out == 150 and tl.transition == (70, 100)
+    a = tl.alpha(Schedule("linear"))
+    assert a[:70].max() == 0 and a[100:].min() == 1 and a[70] == 0 and a[99] == 1
+    z = tl.zones()
+    assert z["pre"] == [0, 70] and z["post"] == [100, 150] and z["tgt"] == [70, 150]
+    rt = Timeline(2, 64, 30, "retarget")
+    assert rt.n_out == 64 and np.all(rt.alpha(Schedule()) == 1)
+    with pytest.raises(ValueError, match="overlap 90"):
+        Timeline(100, 80, 90, "in_skel")
+
+
+def test_slerp_endpoints_norm_and_parallel_fallback():
+    g = torch.Generator().manual_seed(0)
+    v0, v1 = torch.randn(5, 64, generator=g), torch.randn(5, 64, generator=g)
+    assert torch.allclose(slerp(v0, v1, torch.zeros(5)), v0, atol=1e-5)
+    assert torch.allclose(slerp(v0, v1, torch.ones(5)), v1, atol=1e-5)
+    e0 = torch.tensor([[1.0, 0.0]])
+    e1 = torch.tensor([[0.0, 1.0]])
+    mid = slerp(e0, e1, torch.tensor([0.5]))
+    assert torch.allclose(mid.norm(), torch.tensor(1.0), atol=1e-6)  # on the great circle
+    assert torch.allclose(slerp(e0, e0 * 2, torch.tensor([0.5])), e0 * 1.5)  # LERP
+
+
+def _rot(n, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    import roma
+
+    return roma.random_rotmat(n, dtype=torch.float64, device="cpu") if False else \
+        roma.rotvec_to_rotmat(torch.randn(n, 3, generator=g, dtype=torch.float64))
+
+
+def test_swing_and_kabsch_solve_exact_cases():
+    r = _rot(64)
+    a = torch.nn.functional.normalize(torch.randn(64, 3, dtype=torch.float64), dim=-1)
+    b = (r @ a[..., None])[..., 0]
+    s = swing(a, b)
+    assert torch.allclose((s @ a[..., None])[..., 0], b, atol=1e-9)
+    assert torch.allclose(s @ s.transpose(-1, -2), torch.eye(3, dtype=torch.float64).expand(
+        64, 3, 3), atol=1e-9)
+    opp = swing(a, -a)
+    assert torch.allclose((opp @ a[..., None])[..., 0], -a, atol=1e-9)
+    pts = torch.randn(64, 4, 3, dtype=torch.float64)
+    h = (pts[..., :, None] * (pts @ r.transpose(-1, -2))[..., None, :]).sum(1)
+    assert torch.allclose(kabsch(h), r, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def zoo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("zoo")
+    generate_zoo(out, seed=0, frames_scale=0.3)
+    return out
+
+
+@pytest.mark.parametrize("name", ["Wolf", "Raven", "Beetle", "Boa"])
+def test_reconstruction_modes_recover_exact_features(zoo, name):
+    rest = read_clip(zoo / name / f"{name}_TPOSE.bvh")
+    ch = Character.from_rest_clip(rest, name, face_tables=(str(zoo / "face_joints.tsv"),))
+    canon, feats = ch.process(read_clip(zoo / name / "__Walk.bvh"))
+    truth = canon.global_positions()[:-1]
+    for mode in MODES:
+        rec = reconstruct(feats, canon.parents, canon.offsets, mode)
+        assert np.abs(rec.positions - truth).max() < 2e-3, mode
+        m = canonical_motion(rec, canon.names, canon.parents, canon.offsets, canon.frame_time)
+        assert np.abs(positions_of(m) - rec.positions).max() < 1e-9
+
+
+def test_ik_from_random_init_and_with_noise():
+    """Solved from noisy targets, the pose lands within the noise of the clean one."""
+    parents = np.array([-1, 0, 1, 2, 0, 4, 5, 0, 7])
+    offsets = np.array([[0, 1, 0], [0, 0.3, 0], [0, 0.3, 0], [0, 0.2, 0], [0.2, -0.1, 0],
+                        [0, -0.4, 0], [0, -0.4, 0.1], [-0.2, -0.1, 0], [0, -0.4, 0]], float)
+    local = _rot(20 * 9, seed=3).reshape(20, 9, 3, 3) * 1.0
+    from nmb_lightning.motion import forward_kinematics
+
+    trans = np.repeat(offsets[None], 20, 0)
+    truth = forward_kinematics(local.numpy(), trans, parents)[1]
+    g, pos = solve_ik(torch.from_numpy(truth), parents, offsets)
+    assert np.abs(pos.numpy() - truth).max() < 1e-3
+    noisy = truth + np.random.default_rng(0).normal(0, 0.01, truth.shape)
+    _, pos = solve_ik(torch.from_numpy(noisy), parents, offsets, refine_steps=30)
+    assert np.abs(pos.numpy() - truth).mean() < 0.02
+
+
+def test_original_space_export_recanonicalises_to_the_same_features(zoo, tmp_path):
+    name = "Pony"  # raw units ~120, faces -135°, with position channels
+    rest = read_clip(zoo / name / f"{name}_TPOSE.bvh")
+    ch = Character.from_rest_clip(rest, name, face_tables=(str(zoo / "face_joints.tsv"),))
+    canon, feats = ch.process(read_clip(zoo / name / "__Run.bvh"))
+    rec = reconstruct(feats, canon.parents, canon.offsets, "hybrid")
+    m = canonical_motion(rec, canon.names, canon.parents, canon.offsets, canon.frame_time)
+    r = ch.rest
+    orig = to_original_space(m, r.raw_offsets, r.global_rotations, r.facing, r.scale, r.ground)
+    from nmb_lightning.motion import save_bvh
+
+    save_bvh(orig, tmp_path / "orig.bvh")
+    back = ch.features(read_clip(tmp_path / "orig.bvh"))
+    assert back.shape == (len(feats) - 1, *feats.shape[1:])
+    assert np.abs(back[..., :3] - feats[:-1, :, :3]).max() < 1e-3  # positions
+    assert np.abs(back[..., 3:9] - feats[:-1, :, 3:9]).max() < 1e-3  # rotations
+    raw_size = np.ptp(load_bvh(zoo / name / "__Run.bvh").global_positions()[..., 1])
+    assert abs(np.ptp(positions_of(orig)[..., 1]) - raw_size) / raw_size < 0.05
