@@ -18,10 +18,10 @@ if not OmegaConf.has_resolver("basename"):
 def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     """Run ``task``; a user mistake prints one line and exits 2 (tracebacks with ``debug``
     or ``HYDRA_FULL_ERROR=1``)."""
-    from .data.cache import CacheError
-    from .data.preprocess import PreprocessError
     from omegaconf.errors import MissingMandatoryValue
 
+    from .data.cache import CacheError
+    from .data.preprocess import PreprocessError
     from .motion import BVHError, FaceJointsError
 
     user_errors = (BVHError, FaceJointsError, CacheError, PreprocessError, FileNotFoundError,

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 
 from nmb_lightning.blending import Schedule, blend_clips
 from nmb_lightning.motion import load_bvh
