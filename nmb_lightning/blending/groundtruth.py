@@ -6,7 +6,9 @@ For every entry of ``ground_truth/index.json`` the model retargets (DDPM) or ble
 inversion), each output is reconstructed in every mode, and compared with the ground-truth clip
 canonicalised on the same character: mean per-joint position error with the root's x/z removed
 (``rr``, canonical units, mean bone = 0.209), and with the integrated trajectory kept
-(``world``). ``exact`` is the floor: each mode on the ground truth's own features.
+(``world``), the global-rotation angle error of the joints that have children (``rot``, which
+tells twist apart), and the distance from the animation's joints to the generated ric positions
+(``self``). ``exact`` is the floor: each mode on the ground truth's own features.
 """
 
 from __future__ import annotations
@@ -20,10 +22,23 @@ from pathlib import Path
 import numpy as np
 
 from ..motion import read_clip
+from ..motion.kinematics import global_rotations
 from ..motion.reconstruct import MODES, reconstruct
 from .checkpoint import load_checkpoint
 from .pipeline import make_engine
 from .subjects import character_data, open_model_cache, subject_from_raw
+
+
+def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndarray) -> float:
+    """Mean geodesic angle (degrees) between global rotations of joints that have children."""
+    n = min(len(local), len(truth_local))
+    g = global_rotations(local[:n], parents)
+    t = global_rotations(truth_local[:n], parents)
+    inner = np.zeros(len(parents), dtype=bool)
+    inner[parents[1:]] = True
+    rel = np.swapaxes(g[:, inner], -1, -2) @ t[:, inner]
+    cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
+    return float(np.degrees(np.arccos(cos)).mean())
 
 
 def _errors(pos: np.ndarray, truth: np.ndarray) -> dict[str, float]:
@@ -72,15 +87,20 @@ def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None
             gen = reconstruct(res.features[0], a["parents"], a["offsets"], mode)
             ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
             row[mode] = {**_errors(gen.positions, truth), "self": gen.position_error,
-                         "exact": _errors(ex.positions, truth)["rr"]}
+                         "rot": _rotation_error(gen.local_rotations, canon.rotations,
+                                                a["parents"]),
+                         "exact": _errors(ex.positions, truth)["rr"],
+                         "exact_rot": _rotation_error(ex.local_rotations, canon.rotations,
+                                                      a["parents"])}
         rows.append(row)
         print(_row_line(row), flush=True)
     summary = {}
     for kind in ("retarget", "blend"):
         sel = [r for r in rows if r["kind"] == kind]
         if sel:
-            summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel]))
-                                 for k in ("rr", "world", "self", "exact")} for m in MODES}
+            keys = ("rr", "world", "self", "rot", "exact", "exact_rot")
+            summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys}
+                             for m in MODES}
     return {"checkpoint": str(ckpt), "steps": steps, "seed": seed, "rows": rows,
             "summary": summary}
 
@@ -91,12 +111,13 @@ def _row_line(r: dict) -> str:
 
 
 def table(result: dict) -> str:
-    lines = ["| setting | mode | error vs GT, root-relative | error vs GT, world | "
-             "joints to generated positions | exact-features floor |", "|---|---|---|---|---|---|"]
+    lines = ["| setting | mode | joint error vs GT, root-relative | world | rotation error vs "
+             "GT (deg) | joints to generated positions | floor: joints / rotations from exact "
+             "features |", "|---|---|---|---|---|---|---|"]
     for kind, by_mode in result["summary"].items():
         for m, v in by_mode.items():
-            lines.append(f"| {kind} | {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['self']:.4f} "
-                         f"| {v['exact']:.2e} |")
+            lines.append(f"| {kind} | {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['rot']:.1f} "
+                         f"| {v['self']:.4f} | {v['exact']:.1e} / {v['exact_rot']:.2f} |")
     return "\n".join(lines)
 
 
