@@ -7,6 +7,8 @@ defaults:
 ckpt_path: ???
 ref: ???
 tgt: ???
+ref_range: null          # [start, stop) feature frames of the reference (null: all)
+tgt_range: null          # same for the target
 overlap: 30              # transition frames
 schedule:                # +schedule=linear|ease|ease2|constant, or schedule.kind=...
   kind: ease

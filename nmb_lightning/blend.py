@@ -22,9 +22,14 @@ def blend(cfg: DictConfig) -> dict:
                       inversion=bool(cfg.inversion), seed=int(cfg.seed),
                       repetitions=int(cfg.repetitions), reconstruction=cfg.reconstruction,
                       refine_steps=int(cfg.refine_steps), space=cfg.space, face_joints=faces,
-                      gif=bool(cfg.gif), mp4=bool(cfg.mp4), device=cfg.device)
+                      gif=bool(cfg.gif), mp4=bool(cfg.mp4), device=cfg.device,
+                      ref_range=_range(cfg.ref_range), tgt_range=_range(cfg.tgt_range))
     print("\n".join(summary_lines(out)))
     return out.timings
+
+
+def _range(value) -> list[int] | None:
+    return None if value is None else [int(v) for v in value]
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="blend")

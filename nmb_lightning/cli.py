@@ -31,5 +31,7 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     except user_errors as exc:
         if debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
-        print(f"error: {exc}", file=sys.stderr)
+        msg = (f"missing required option {exc.full_key}: pass {exc.full_key}=..."
+               if isinstance(exc, MissingMandatoryValue) else str(exc))
+        print(f"error: {msg}", file=sys.stderr)
         return 2

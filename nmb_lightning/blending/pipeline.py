@@ -14,7 +14,7 @@ from .checkpoint import LoadedModel
 from .engine import BlendEngine, BlendResult
 from .export import Exported, features_to_motion, write_outputs
 from .schedules import Schedule
-from .subjects import Subject, load_subject, open_model_cache
+from .subjects import Subject, crop, load_subject, open_model_cache
 
 
 @dataclass
@@ -28,9 +28,10 @@ class BlendOutputs:
     gif: Path | None = None
 
     @property
-    def pure_ref_error(self) -> float | None:
+    def pure_ref_errors(self) -> dict[str, float] | None:
         """Mean joint distance between the blend's pure-reference zone and the reference
-        (canonical units) for in-skeleton blends: how well inversion reconstructs the input."""
+        (canonical units) for in-skeleton blends, how well inversion reconstructs the input:
+        ``rr`` with each frame's root x/z removed, ``world`` with the integrated trajectory."""
         if self.result.timeline.mode != "in_skel":
             return None
         s = self.result.timeline.transition[0]
@@ -38,7 +39,11 @@ class BlendOutputs:
             return None
         ref_pos = positions_from_features(self.ref.features)[:s]
         gen = self.exported[0].reconstruction.positions[:s]
-        return float(np.linalg.norm(gen - ref_pos, axis=-1).mean())
+        world = float(np.linalg.norm(gen - ref_pos, axis=-1).mean())
+        gen_rr, ref_rr = gen.copy(), ref_pos.copy()
+        gen_rr[..., [0, 2]] -= gen_rr[:, :1, [0, 2]]
+        ref_rr[..., [0, 2]] -= ref_rr[:, :1, [0, 2]]
+        return {"rr": float(np.linalg.norm(gen_rr - ref_rr, axis=-1).mean()), "world": world}
 
 
 def make_engine(model: LoadedModel, device: str = "cpu") -> BlendEngine:
@@ -56,6 +61,7 @@ def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_
                 refine_steps: int = 0, space: str = "canonical",
                 face_joints: list[str] | None = None, gif: bool = True, mp4: bool = False,
                 side_cache_root: str | Path | None = None, device: str = "cpu",
+                ref_range: list[int] | None = None, tgt_range: list[int] | None = None,
                 engine: BlendEngine | None = None) -> BlendOutputs:
     """Blend (or retarget) and write ``blend[_rK].bvh/.npy/.zones.json`` and ``blend.gif``."""
     out_dir = Path(out_dir)
@@ -72,6 +78,7 @@ def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_
         t_load = time.perf_counter() - t0
     else:
         t_load = 0.0
+    ref, tgt = crop(ref, ref_range), crop(tgt, tgt_range)
     engine = engine or make_engine(model, device)
     result = engine.blend(ref, tgt, overlap=overlap, schedule=schedule, mode=mode,
                           sampler=sampler, steps=steps, repetitions=repetitions, seed=seed,
@@ -129,9 +136,10 @@ def summary_lines(out: BlendOutputs) -> list[str]:
              f"{out.tgt.character.n_joints} joints on {out.tgt.character.name})",
              f"output    {tl.n_out} frames; transition frames {tl.transition[0]}-"
              f"{tl.transition[1]}"]
-    err = out.pure_ref_error
+    err = out.pure_ref_errors
     if err is not None:
-        lines.append(f"pure-reference zone vs reference: mean joint error {err:.4f}")
+        lines.append(f"pure-reference zone vs reference: mean joint error {err['rr']:.4f} "
+                     f"root-relative, {err['world']:.4f} with the trajectory")
     lines.append("reconstruction: mean joint distance to the generated positions "
                  f"{out.exported[0].reconstruction.position_error:.4f}")
     lines.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in out.timings.items()))

@@ -134,12 +134,43 @@ def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
 
 def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
                       face_joints: list[str] | None, embedder: str) -> Subject:
-    from ..data.preprocess import preprocess
-
     if not path.is_file():
         raise SubjectError(f"{path}: no such BVH file")
+    from ..motion import choose_rest_file, read_clip
+
     folder = path.resolve().parent
-    name = folder.name
+    rest_file = choose_rest_file(list(folder.glob("*.bvh")))
+    same = True
+    if rest_file.resolve() != path.resolve():
+        mine, rest = read_clip(path), read_clip(rest_file)
+        same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
+    try:
+        if not same:
+            raise _OtherSkeleton()
+        return _prepared(path, folder, folder.name, cache, side_root, face_joints, embedder)
+    except _OtherSkeleton:
+        # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
+        # its own first frame giving the rest pose
+        alone = side_root / "files" / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[
+            :12] / path.stem
+        alone.mkdir(parents=True, exist_ok=True)
+        link = alone / path.name
+        if not link.exists():
+            link.symlink_to(path.resolve())
+        return _prepared(link, alone, path.stem, cache, side_root, face_joints, embedder,
+                         shown=path)
+
+
+class _OtherSkeleton(Exception):
+    pass
+
+
+def _prepared(path: Path, folder: Path, name: str, cache: MotionCache, side_root: Path,
+              face_joints: list[str] | None, embedder: str, shown: Path | None = None
+              ) -> Subject:
+    from ..data.preprocess import preprocess
+
+    shown = shown or path
     key = hashlib.sha256(f"{folder}|{face_joints}".encode()).hexdigest()[:12]
     side = side_root / f"{name}-{key}"
     preprocess(folder, side, embedder=embedder, character=name, face_joints=face_joints,
@@ -147,12 +178,16 @@ def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
     side_cache = open_cache(side)
     if name not in side_cache.characters:
         why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
-        raise SubjectError(f"{path}: cannot be prepared ({why})")
+        raise SubjectError(f"{shown}: cannot be prepared ({why})")
     skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
     if path.name in skipped:
-        raise SubjectError(f"{path}: {skipped[path.name]}")
+        if "joints differ" in skipped[path.name]:
+            raise _OtherSkeleton()
+        raise SubjectError(f"{shown}: {skipped[path.name]}")
     data = character_data(side_cache, name, stats_from=cache)
-    return subject_from_raw(path, data, folder, face_joints=face_joints)
+    sub = subject_from_raw(path, data, folder, face_joints=face_joints)
+    sub.source = str(shown)
+    return sub
 
 
 def subject_from_raw(path: Path, data: CharacterData, raw_dir: Path, *,
@@ -175,6 +210,18 @@ def subject_from_raw(path: Path, data: CharacterData, raw_dir: Path, *,
         raise SubjectError(f"{path}: {exc}") from None
     return Subject(data, feats, Path(path).stem, motion.frame_time, str(path),
                    {"character": character, "motion": motion})
+
+
+def crop(subject: Subject, frames: list[int] | tuple[int, int] | None) -> Subject:
+    """The subject restricted to feature frames [start, stop) (None: unchanged)."""
+    if frames is None:
+        return subject
+    start, stop = int(frames[0]), int(frames[1])
+    if not 0 <= start < stop <= subject.n_frames:
+        raise SubjectError(f"{subject.source}: range [{start}, {stop}) is outside its "
+                           f"{subject.n_frames} frames")
+    return Subject(subject.character, subject.features[start:stop], subject.clip,
+                   subject.frame_time, f"{subject.source}[{start}:{stop}]", subject.extra)
 
 
 def open_model_cache(cache_dir: Path) -> MotionCache:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from nmb_lightning.blending import Schedule, blend_clips
 from nmb_lightning.motion import load_bvh
@@ -30,8 +31,8 @@ def test_in_skeleton_blend_writes_a_reloadable_bvh(tiny_model, tmp_path):
     assert zones["same_skeleton"] is True
     assert np.load(tmp_path / "blend.npy").shape == (tl.n_out, m.n_joints, 13)
     assert (tmp_path / "blend.gif").stat().st_size > 1000
-    err = out.pure_ref_error
-    assert err is not None and np.isfinite(err)
+    err = out.pure_ref_errors
+    assert err is not None and np.isfinite(err["rr"]) and np.isfinite(err["world"])
     assert out.timings["export"] < 5.0 and set(out.timings) >= {"inversion", "sampling"}
 
 
@@ -100,3 +101,33 @@ def test_cli_blend_and_user_errors(tiny_run, tmp_path):
         assert res.returncode == 2, (needle, res.stderr[-1500:])
         lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
         assert len(lines) == 1 and needle in lines[0], (needle, res.stderr)
+
+
+def test_too_many_joints_and_ranges(tiny_model, tmp_path):
+    from nmb_lightning.blending import BlendEngine, BlendError, SubjectError
+
+    small = BlendEngine(tiny_model.net, max_joints=10)
+    with pytest.raises(BlendError, match="more than the model's limit of 10"):
+        blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
+                    engine=small, **FAST)
+    out = blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
+                      ref_range=[10, 60], tgt_range=[0, 40], overlap=10, **FAST)
+    assert out.result.timeline.n_out == 50 + 40 - 10
+    with pytest.raises(SubjectError, match="outside its"):
+        blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
+                    ref_range=[0, 10_000], **FAST)
+
+
+@requires_shared
+def test_a_file_from_a_mixed_folder_and_bad_face_joints(tiny_run, shared_data, tmp_path):
+    # the humanoid folder mixes skeletons: a file unlike the folder's rest clip stands alone
+    walk = shared_data / "humanoid" / "dataset-1_walk_normal_002.bvh"
+    ok = cli(f"ckpt_path={tiny_run['ckpt']}", f"ref={walk}", "tgt=Wolf/Wolf___Run_0",
+             "mode=retarget", "steps=2", "gif=false", f"hydra.run.dir={tmp_path / 'ok'}")
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    assert load_bvh(tmp_path / "ok" / "blend.bvh").n_joints == 27
+    bad = cli(f"ckpt_path={tiny_run['ckpt']}", f"ref={walk}", "tgt=Wolf/Wolf___Run_0",
+              "mode=retarget", "face_joints=[A,B,C,D]", f"hydra.run.dir={tmp_path / 'bad'}")
+    assert bad.returncode == 2
+    line = bad.stderr.strip()
+    assert "\n" not in line and str(walk) in line and "'A'" in line
