@@ -36,3 +36,21 @@ def test_canonical_chicken_opens_in_blender(shared_data, tmp_path):
     chicken = Character.from_rest_file(folder / "Chicken_TPOSE.bvh", "Chicken")
     canon = chicken.canonical(read_clip(folder / "Chicken_Walk.bvh"))
     _check(canon, tmp_path / "walk.bvh", [0, 33, 89])
+
+
+def test_reconstructed_blend_output_opens_in_blender(tmp_path):
+    """What the blend CLI writes (IK reconstruction, canonical and original space) imports."""
+    from nmb_lightning.motion.reconstruct import canonical_motion, reconstruct, to_original_space
+    from nmb_lightning.motion.synthetic import generate_zoo
+
+    zoo = tmp_path / "zoo"
+    generate_zoo(zoo, seed=0, frames_scale=0.3)
+    rest = read_clip(zoo / "Wolf" / "Wolf_TPOSE.bvh")
+    ch = Character.from_rest_clip(rest, "Wolf", face_tables=(str(zoo / "face_joints.tsv"),))
+    canon, feats = ch.process(read_clip(zoo / "Wolf" / "__Run.bvh"))
+    rec = reconstruct(feats, canon.parents, canon.offsets, "hybrid")
+    m = canonical_motion(rec, canon.names, canon.parents, canon.offsets, canon.frame_time)
+    _check(m, tmp_path / "blend.bvh", [0, 10])
+    r = ch.rest
+    orig = to_original_space(m, r.raw_offsets, r.global_rotations, r.facing, r.scale, r.ground)
+    _check(orig, tmp_path / "blend_original.bvh", [0, 10])
