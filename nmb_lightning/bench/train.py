@@ -47,10 +47,14 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
     dm = MotionDataModule(raw_dir=None, cache_dir=cache_dir, embedder="zeros", batch_size=10)
     dm.setup()
     batches = []
-    for b in dm.train_dataloader():
-        batches.append(pad_batch(b, JMAX) if padded else b)
-        if len(batches) == repeats + 1:
-            break
+    while len(batches) < repeats + 1:  # a small cache may hold fewer batches than that
+        before = len(batches)
+        for b in dm.train_dataloader():
+            batches.append(pad_batch(b, JMAX) if padded else b)
+            if len(batches) == repeats + 1:
+                break
+        if len(batches) == before:
+            raise FileNotFoundError(f"{cache_dir}: too few clips for one batch of 10")
     module = NMBLitModule(build_model(dm.embedding_dim),
                           optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4))
     opt = module.configure_optimizers()

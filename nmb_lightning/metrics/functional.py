@@ -1,0 +1,122 @@
+"""The paper's metrics as plain functions on numpy arrays (spec F.3-F.6).
+
+Motions are (T, D) float arrays of root-relative joint positions flattened per frame
+(:func:`~nmb_lightning.metrics.inputs.metric_positions`), D = 3 × (joints − 1).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy import linalg
+
+TMIN = 15
+
+
+def frame_costs(query: np.ndarray, db: np.ndarray) -> np.ndarray:
+    """c[i, k] = mean over joints of ‖query_i[j] − db_k[j]‖₂ (the "loc" cost), (L, N)."""
+    q = query.reshape(len(query), -1, 3)
+    d = db.reshape(len(db), -1, 3)
+    diff = q[:, None] - d[None]
+    return np.sqrt((diff * diff).sum(-1)).mean(-1)
+
+
+def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN) -> float:
+    """Patched nearest neighbour (spec F.3): the query cut into contiguous segments of at
+    least ``tmin`` frames, each matched to contiguous frames of ``db``, minimising the summed
+    frame cost; returned per query frame. ``inf`` when no segmentation fits.
+
+    Segment costs come from prefix sums along the cost matrix's diagonals, so the dynamic
+    programme is a loop over query frames of vector operations, not a triple loop.
+    """
+    n_q, n_d = len(query), len(db)
+    if n_q < tmin or n_d < tmin:
+        return float("inf")
+    c = frame_costs(query, db)  # (L, N)
+    offsets = np.arange(-(n_q - 1), n_d)  # δ = db start − query start
+    cols = np.arange(n_q)[:, None] + offsets[None, :]  # db frame matched to query frame m
+    inside = (cols >= 0) & (cols < n_d)
+    vals = np.where(inside, c[np.arange(n_q)[:, None], np.clip(cols, 0, n_d - 1)], 0.0)
+    prefix = np.concatenate([np.zeros((1, len(offsets))), np.cumsum(vals, 0)])  # (L+1, δ)
+    # first/last query frame each diagonal can match: segment [l, i) fits iff l >= lo, i <= hi
+    lo = np.maximum(0, -offsets)
+    hi = np.minimum(n_q, n_d - offsets)
+    best = np.full((n_q + 1, n_q + 1), np.inf)
+    for length in range(tmin, n_q + 1):
+        l_idx = np.arange(0, n_q - length + 1)
+        i_idx = l_idx + length
+        seg = prefix[i_idx] - prefix[l_idx]  # (n_l, δ)
+        ok = (l_idx[:, None] >= lo[None]) & (i_idx[:, None] <= hi[None])
+        best[l_idx, i_idx] = np.where(ok, seg, np.inf).min(1)
+    g = np.full(n_q + 1, np.inf)
+    g[0] = 0.0
+    for i in range(tmin, n_q + 1):
+        g[i] = np.min(g[: i - tmin + 1] + best[: i - tmin + 1, i])
+    return float(g[n_q] / n_q)
+
+
+def proximity(query: np.ndarray, pool: list[np.ndarray], tmin: int = TMIN) -> float:
+    """min over pool clips of :func:`patched_nn` (``inf`` with no usable clip)."""
+    vals = [patched_nn(query, clip, tmin) for clip in pool if clip.shape[1] == query.shape[1]]
+    return float(min(vals)) if vals else float("inf")
+
+
+def jerk(x: np.ndarray) -> float:
+    """Mean over frames of ‖Δ³x_t‖₂ on the flattened frame vector; NaN under 4 frames."""
+    if len(x) < 4:
+        return float("nan")
+    d3 = np.diff(np.asarray(x, dtype=np.float64), n=3, axis=0)
+    return float(np.linalg.norm(d3, axis=-1).mean())
+
+
+def avg_per_frame_dist(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean over frames and joints of ‖a_t[j] − b_t[j]‖₂."""
+    d = (a - b).reshape(len(a), -1, 3)
+    return float(np.sqrt((d * d).sum(-1)).mean())
+
+
+def intra_div(x: np.ndarray, rng: np.random.Generator, window: int = TMIN,
+              samples: int = 10) -> float:
+    """Mean distance between ``samples`` random pairs of ``window``-frame windows of ``x``
+    (starts uniform in [0, len − window)); NaN when the clip is shorter than 2 windows."""
+    if len(x) < 2 * window:
+        return float("nan")
+    starts = rng.integers(0, len(x) - window, size=(samples, 2))
+    return float(np.mean([avg_per_frame_dist(x[s:s + window], x[t:t + window])
+                          for s, t in starts]))
+
+
+def gt_intra_div(clips: list[np.ndarray], rng: np.random.Generator, window: int = TMIN,
+                 samples: int = 10) -> float:
+    """:func:`intra_div` averaged over a character's clips longer than 2 windows."""
+    vals = [intra_div(c, rng, window, samples) for c in clips if len(c) > 2 * window]
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def fid(a: np.ndarray, b: np.ndarray, eps: float = 1e-6) -> float:
+    """Fréchet distance between Gaussians fitted to two sets of vectors (N, d): unbiased
+    covariances, scipy's sqrtm, ε·I added when the square root is not finite; NaN with fewer
+    than 2 vectors in a set."""
+    if len(a) < 2 or len(b) < 2:
+        return float("nan")
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    mu1, mu2 = a.mean(0), b.mean(0)
+    s1, s2 = np.atleast_2d(np.cov(a, rowvar=False)), np.atleast_2d(np.cov(b, rowvar=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        covmean = linalg.sqrtm(s1 @ s2)
+        if not np.isfinite(covmean).all():
+            off = np.eye(len(s1)) * eps
+            covmean = linalg.sqrtm((s1 + off) @ (s2 + off))
+    if np.iscomplexobj(covmean):
+        if np.abs(covmean.imag).max() > 1e-3:
+            warnings.warn(f"FID: imaginary part {np.abs(covmean.imag).max():.2e} dropped",
+                          stacklevel=2)
+        covmean = covmean.real
+    diff = mu1 - mu2
+    return float(diff @ diff + np.trace(s1) + np.trace(s2) - 2 * np.trace(covmean))
+
+
+__all__ = ["avg_per_frame_dist", "fid", "frame_costs", "gt_intra_div", "intra_div", "jerk",
+           "patched_nn", "proximity"]
