@@ -62,10 +62,9 @@ class BlendEngine:
     def __init__(self, net: MotionAutoencoder, *, diffusion_steps: int = 100,
                  temporal_window: int = 31, tpose_row: str = "self", max_joints: int = 143,
                  device: str | torch.device = "cpu"):
-        if net.encoder is None:
-            raise BlendError("this checkpoint is an unconditioned (AnyTop) model: it has no "
-                             "semantic encoder to blend with")
+        # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
+        self.semantic = net.encoder is not None
         self.full = NoiseSchedule.cosine(diffusion_steps)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
@@ -84,12 +83,14 @@ class BlendEngine:
         return self.full if steps == self.full.num_steps else self.full.respaced(steps)
 
     @torch.no_grad()
-    def encode(self, batch: MotionBatch) -> torch.Tensor:
-        """Semantic codes (B, T+1, d), slot 0 the rest pose; clip-local positions (spec E.4)."""
+    def encode(self, batch: MotionBatch) -> torch.Tensor | None:
+        """Semantic codes (B, T+1, d), slot 0 the rest pose; clip-local positions (spec E.4).
+        None for an unconditioned model."""
         return self.net.encode(batch.motion, batch_condition(batch))
 
     @torch.no_grad()
-    def invert(self, batch: MotionBatch, z: torch.Tensor, sched: NoiseSchedule) -> torch.Tensor:
+    def invert(self, batch: MotionBatch, z: torch.Tensor | None,
+               sched: NoiseSchedule) -> torch.Tensor:
         """DDIM inversion of each clip on its own skeleton with its own code (spec E.2)."""
         cond = batch_condition(batch)
         x = batch.motion
@@ -100,7 +101,7 @@ class BlendEngine:
         return x
 
     @torch.no_grad()
-    def sample(self, batch: MotionBatch, z: torch.Tensor, x_T: torch.Tensor,
+    def sample(self, batch: MotionBatch, z: torch.Tensor | None, x_T: torch.Tensor,
                sched: NoiseSchedule, sampler: str,
                generator: torch.Generator | None = None) -> torch.Tensor:
         cond = batch_condition(batch)
@@ -153,21 +154,24 @@ class BlendEngine:
         if use_inversion and mode != "retarget":
             # the target's noise is only reused on its own skeleton
             todo = pair if mode == "in_skel" else self.batch([ref.sample()])
-            noise = self.invert(todo, z_pair[: len(todo), : todo.motion.shape[1] + 1], sched)
+            z_inv = None if z_pair is None else z_pair[: len(todo), : todo.motion.shape[1] + 1]
+            noise = self.invert(todo, z_inv, sched)
             inv["ref"] = noise[0, : ref.n_frames, : ref.character.n_joints]
             if mode == "in_skel":
                 inv["tgt"] = noise[1, : tgt.n_frames, : tgt.character.n_joints]
         timings["inversion"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        z = self._mixed_codes(z_pair, tl, alpha, ref.n_frames, tgt.n_frames)
+        z = (None if z_pair is None else
+             self._mixed_codes(z_pair, tl, alpha, ref.n_frames, tgt.n_frames))
         n_j = ref.character.n_joints
         x_T = torch.randn((repetitions, tl.n_out, n_j, 13), generator=g).to(self.device)
         if inv:
             x_T = self._aligned_noise(x_T, inv, tl, alpha)
         out_shape = np.zeros((tl.n_out, n_j, 13))
         batch = self.batch([ref.sample(out_shape)] * repetitions)
-        x0 = self.sample(batch, z.expand(repetitions, -1, -1), x_T, sched, sampler, g)
+        z_rep = None if z is None else z.expand(repetitions, -1, -1)
+        x0 = self.sample(batch, z_rep, x_T, sched, sampler, g)
         timings["sampling"] = time.perf_counter() - t0
         c = ref.character
         feats = denormalize(x0.cpu().double().numpy(), c.mean.astype(np.float64),

@@ -1,0 +1,39 @@
+# python -m nmb_lightning.evaluate ckpt_path=<NMB checkpoint> [anytop_ckpt=<AnyTop checkpoint>]
+defaults:
+  - paths: default
+  - _self_
+
+ckpt_path: ???
+anytop_ckpt: null        # the AnyTop baseline (train it with model=anytop); null: skipped
+cache_dir: null          # null: the checkpoint's training cache
+settings: [in_skel, cross, retarget]
+methods: null            # null: every method of each setting (ours, baselines); or a list
+pairs:
+  dir: null              # a folder with in_skel/ and x_skel/ ref.txt + tgt.txt (null: generate)
+  category: all_all      # A_B, each all|walk|run|idle|attack|die|other (spec F.1)
+  n_per_skel: 5
+  min_length: 40
+  seed: 42
+  limit: null            # at most this many pairs per setting (quick runs)
+steps: 100
+overlap: 30
+schedule:                # +schedule=linear|ease|ease2|constant
+  kind: ease
+  strength: 1.0
+  value: 0.5
+repetitions: 5           # samples per pair for the stochastic settings
+pool_cap: 30
+seed: 0
+reconstruction: hybrid
+device: cpu
+out_dir: ${hydra:runtime.output_dir}
+debug_errors: false
+
+hydra:
+  run:
+    dir: ${paths.log_dir}/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: ${paths.log_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

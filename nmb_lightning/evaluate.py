@@ -1,0 +1,104 @@
+"""``python -m nmb_lightning.evaluate ckpt_path=...``: the paper's tables for a checkpoint.
+
+Generates (or reads) the benchmark pairs, runs every method of each setting (in-skeleton:
+ours, AnyTop, NLA crossfades; cross-skeleton: ours DDIM and DDPM; retargeting: ours DDPM),
+prints the table and writes ``metrics.json`` and the pair lists into the run directory.
+Returns the in-skeleton FID of ours, so sweeps can optimise it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from .cli import CONFIG_DIR, run_user_task
+
+
+def evaluate(cfg: DictConfig) -> dict:
+    from .blending import Schedule, load_checkpoint, make_engine
+    from .blending.subjects import open_model_cache
+    from .evaluation import (
+        METHODS,
+        SETTINGS,
+        EvalConfig,
+        Evaluator,
+        evaluate_pairs,
+        format_table,
+        make_pairs,
+        read_pairs,
+        write_pairs,
+    )
+    from .utils.fs import atomic_write_text
+
+    for s in cfg.settings:
+        if s not in SETTINGS:
+            raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
+    model = load_checkpoint(cfg.ckpt_path, cfg.device)
+    cache = open_model_cache(Path(cfg.cache_dir) if cfg.cache_dir else model.cache_dir)
+    anytop = None
+    if cfg.anytop_ckpt:
+        anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device)
+    ecfg = EvalConfig(steps=int(cfg.steps), overlap=int(cfg.overlap),
+                      schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
+                      repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
+                      seed=int(cfg.seed), reconstruction=cfg.reconstruction)
+    ev = Evaluator(make_engine(model, cfg.device), cache, ecfg, anytop)
+    out = Path(cfg.out_dir)
+    p = cfg.pairs
+    lists = {}
+    for kind in ("in_skel", "x_skel"):
+        if p.dir:
+            lists[kind] = read_pairs(Path(p.dir) / kind)
+        else:
+            lists[kind] = make_pairs(cache, kind, p.category, int(p.n_per_skel),
+                                     int(p.min_length), int(p.seed))
+        if p.limit:
+            lists[kind] = lists[kind][: int(p.limit)]
+        write_pairs(out / "pairs" / kind, lists[kind])
+    results = []
+
+    def progress(setting, method, k, n, rec):
+        print(f"  {setting:8s} {method:15s} {k}/{n}  {rec['ref']} -> {rec['tgt']}  "
+              f"{rec['seconds']:.1f} s", flush=True)
+
+    for setting in cfg.settings:
+        pairs = lists["in_skel" if setting == "in_skel" else "x_skel"]
+        methods = [m for m in METHODS[setting] if cfg.methods is None or m in cfg.methods]
+        if anytop is None:
+            methods = [m for m in methods if m != "anytop"]
+        for method in methods:
+            results.append(evaluate_pairs(ev, setting, method, pairs, progress))
+    table = format_table(results)
+    record = {"checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
+              "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
+              "results": results}
+    atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
+    atomic_write_text(out / "metrics.md", table + "\n")
+    print(table)
+    print(f"\nwrote {out / 'metrics.json'}")
+    return record
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")
+def main(cfg: DictConfig) -> float | None:
+    result: dict = {}
+
+    def task() -> int:
+        result.update(evaluate(cfg))
+        return 0
+
+    code = run_user_task(task, debug=bool(cfg.get("debug_errors")))
+    if code:
+        sys.exit(code)
+    for r in result.get("results", []):
+        if r["setting"] == "in_skel" and r["method"] == "ours_ddim":
+            return r["metrics"]["fid"]["mean"]
+    return None
+
+
+if __name__ == "__main__":
+    main()

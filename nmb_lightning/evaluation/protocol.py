@@ -1,0 +1,190 @@
+"""The paper's evaluation protocol (spec F): run each method on each benchmark pair, score
+the transition with the four metrics, aggregate as the paper reports them."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..blending.engine import BlendEngine
+from ..blending.export import features_to_motion
+from ..blending.schedules import Schedule
+from ..blending.subjects import CharacterData, Subject, character_data
+from ..blending.timeline import Timeline
+from ..data.cache import MotionCache
+from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, flatten_positions
+from ..metrics import functional as F
+from ..motion import positions_from_features
+from ..motion.reconstruct import positions_of
+from .baselines import crossfade
+
+SETTINGS = ("in_skel", "cross", "retarget")
+METHODS = {"in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion"),
+           "cross": ("ours_ddim", "ours_ddpm"), "retarget": ("ours_ddpm",)}
+MIN_GT = 20  # GT clips must be longer than this (F.2)
+
+
+@dataclass
+class EvalConfig:
+    steps: int = 100
+    overlap: int = 30
+    schedule: Schedule = field(default_factory=Schedule)
+    repetitions: int = 5  # stochastic settings (cross, retarget); in_skel DDIM runs once
+    pool_cap: int = 30
+    fid_window: float = 2.0
+    seed: int = 0
+    reconstruction: str = "hybrid"
+
+
+@dataclass
+class _Char:
+    data: CharacterData
+    clips: dict[str, np.ndarray]  # stem -> metric positions (T, D)
+    jerk: float
+    intra_div: float
+
+
+class Evaluator:
+    """Scores methods on pairs. ``engine`` is the NMB model (its encoder gives FID's codes);
+    ``anytop`` an optional unconditioned model for the AnyTop baseline."""
+
+    def __init__(self, engine: BlendEngine, cache: MotionCache, cfg: EvalConfig,
+                 anytop: BlendEngine | None = None):
+        if not engine.semantic:
+            raise ValueError("evaluation needs the NMB checkpoint (its encoder defines FID); "
+                             "pass an AnyTop checkpoint as the anytop baseline instead")
+        self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
+        self._chars: dict[str, _Char] = {}
+        self._sources: dict[str, list[str]] = defaultdict(list)
+
+    # --- ground truth ------------------------------------------------------------------------
+    def character(self, name: str) -> _Char:
+        if name not in self._chars:
+            data = character_data(self.cache, name)
+            names = data.record.joint_names
+            clips = {c.stem: flatten_positions(positions_from_features(
+                self.cache.load_clip(name, c.stem).astype(np.float64)), names)
+                for c in data.record.clips if c.n_frames > MIN_GT}
+            rng = np.random.default_rng(self.cfg.seed)
+            jerks = [F.jerk(x) for x in clips.values()]
+            self._chars[name] = _Char(data, clips, float(np.nanmean(jerks)) if jerks else
+                                      float("nan"), F.gt_intra_div(list(clips.values()), rng))
+        return self._chars[name]
+
+    def pool(self, name: str) -> list[np.ndarray]:
+        """At most ``pool_cap`` clips of a character: the pairs' sources first (F.2)."""
+        ch = self.character(name)
+        order = list(dict.fromkeys(self._sources[name] + sorted(ch.clips)))
+        return [ch.clips[s] for s in order if s in ch.clips][: self.cfg.pool_cap]
+
+    def subject(self, spec: str) -> Subject:
+        char, stem = spec.split("/", 1)
+        rec = self.cache.characters[char]
+        clip = next(c for c in rec.clips if c.stem == stem)
+        return Subject(self.character(char).data, self.cache.load_clip(char, stem).astype(
+            np.float64), stem, clip.frame_time, spec)
+
+    # --- one pair ----------------------------------------------------------------------------
+    def codes(self, subject: Subject, features: np.ndarray | None = None) -> np.ndarray:
+        """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6)."""
+        b = self.engine.batch([subject.sample(features)])
+        return self.engine.encode(b)[0, 1:].double().cpu().numpy()
+
+    def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
+        """Generate and score one pair; returns the per-pair record."""
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        if setting == "retarget":
+            tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap, "retarget")
+        else:
+            tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap,
+                          "in_skel" if setting == "in_skel" else "cross")
+        alpha = tl.alpha(cfg.schedule)
+        names = ref.character.record.joint_names
+        outputs: list[tuple[np.ndarray, np.ndarray]] = []  # (metric positions, features)
+        if method.startswith("nla_"):
+            _, pos, feats = crossfade(ref, tgt, tl, alpha, method.split("_", 1)[1])
+            outputs.append((flatten_positions(pos, names), feats))
+        else:
+            engine = self.anytop if method == "anytop" else self.engine
+            if engine is None:
+                raise ValueError("the anytop baseline needs anytop_ckpt=<AnyTop checkpoint>")
+            sampler = "ddpm" if method.endswith("ddpm") else "ddim"
+            reps = 1 if (setting == "in_skel" and sampler == "ddim") else cfg.repetitions
+            res = engine.blend(ref, tgt, overlap=cfg.overlap, schedule=cfg.schedule,
+                               mode=tl.mode, sampler=sampler, steps=cfg.steps,
+                               repetitions=reps, seed=seed)
+            for k in range(len(res.features)):
+                ex = features_to_motion(res.features[k], ref.character,
+                                        frame_time=ref.frame_time, mode=cfg.reconstruction)
+                outputs.append((flatten_positions(positions_of(ex.motion), names),
+                                res.features[k]))
+        s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
+        gen_codes = np.concatenate([self.codes(ref, f)[s:e] for _, f in outputs])
+        if setting == "retarget":
+            ref_codes = self.codes(tgt)
+        else:
+            n = int(min(cfg.fid_window * cfg.overlap, s, tgt.n_frames))
+            ref_codes = np.concatenate([self.codes(tgt)[:n], self.codes(ref)[s - n:s]])
+        return {"setting": setting, "method": method, "ref": ref.source, "tgt": tgt.source,
+                "character": ref.character.name, "transition": [s, e],
+                "samples": [o[0][s:e] for o in outputs], "gen_codes": gen_codes,
+                "ref_codes": ref_codes, "seconds": time.perf_counter() - t0}
+
+
+def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[str, str]],
+                   progress=None) -> dict:
+    """Every pair through one method; the paper's aggregation plus per-character means."""
+    for r, t in pairs:
+        for spec in (r, t):
+            ev._sources[spec.split("/")[0]].append(spec.split("/", 1)[1])
+    metrics = {"fid": FID(), "proximity": Proximity(), "jerk_ratio": JerkRatio(),
+               "intra_div_diff": IntraDivDiff()}
+    per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    seconds = []
+    for k, (r, t) in enumerate(pairs):
+        ref, tgt = ev.subject(r), ev.subject(t)
+        rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k)
+        seconds.append(rec["seconds"])
+        ch = ev.character(rec["character"])
+        vals = {"fid": F.fid(rec["gen_codes"], rec["ref_codes"])}
+        metrics["fid"].update(rec["gen_codes"], rec["ref_codes"])
+        pool = ev.pool(rec["character"])
+        for j, x in enumerate(rec["samples"]):
+            metrics["proximity"].update(x, pool)
+            metrics["jerk_ratio"].update(x, ch.jerk)
+            metrics["intra_div_diff"].update(x, ch.intra_div, seed=ev.cfg.seed + 1000 * k + j)
+            vals.setdefault("proximity", F.proximity(x, pool))
+            vals.setdefault("jerk_ratio", F.jerk(x) / ch.jerk)
+        for key, v in vals.items():
+            per_char[rec["character"]][key].append(v)
+        if progress:
+            progress(setting, method, k + 1, len(pairs), rec)
+    summary = {n: {k: float(v) for k, v in m.compute().items()} for n, m in metrics.items()}
+    chars = {c: {k: float(np.nanmean(v)) for k, v in d.items()} for c, d in per_char.items()}
+    return {"setting": setting, "method": method, "pairs": len(pairs), "metrics": summary,
+            "per_character": chars, "median_seconds_per_pair": float(np.median(seconds))
+            if seconds else float("nan")}
+
+
+def _fmt(m: dict, se: bool = False) -> str:
+    spread = m["se"] if se else m["std"]
+    return f"{m['mean']:.3f} ± {spread:.3f}" if np.isfinite(m["mean"]) else "n/a"
+
+
+def format_table(results: list[dict]) -> str:
+    """The paper's tables: FID mean ± SE, the others mean ± std (F.6, F.7)."""
+    lines = ["| setting | method | pairs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | IntraDivDiff ↓ |",
+             "|---|---|---|---|---|---|---|"]
+    for r in results:
+        m = r["metrics"]
+        lines.append(f"| {r['setting']} | {r['method']} | {r['pairs']} | {_fmt(m['fid'], True)} | "
+                     f"{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
+                     f"{_fmt(m['intra_div_diff'])} |")
+    return "\n".join(lines)
+
+
+__all__ = ["EvalConfig", "Evaluator", "METHODS", "SETTINGS", "evaluate_pairs", "format_table"]
