@@ -15,14 +15,22 @@ TMIN = 15
 
 
 def frame_costs(query: np.ndarray, db: np.ndarray) -> np.ndarray:
-    """c[i, k] = mean over joints of ‖query_i[j] − db_k[j]‖₂ (the "loc" cost), (L, N)."""
-    q = query.reshape(len(query), -1, 3)
-    d = db.reshape(len(db), -1, 3)
-    diff = q[:, None] - d[None]
-    return np.sqrt((diff * diff).sum(-1)).mean(-1)
+    """c[i, k] = mean over joints of ‖query_i[j] − db_k[j]‖₂ (the "loc" cost), (L, N).
+
+    torch's ``cdist`` per joint from the coordinate differences (exact: a frame matched to
+    itself costs 0), without materialising the (L, N, J, 3) difference array.
+    """
+    import torch
+
+    q = torch.from_numpy(np.ascontiguousarray(query, dtype=np.float64)).reshape(len(query), -1, 3)
+    d = torch.from_numpy(np.ascontiguousarray(db, dtype=np.float64)).reshape(len(db), -1, 3)
+    dist = torch.cdist(q.transpose(0, 1), d.transpose(0, 1),
+                       compute_mode="donot_use_mm_for_euclid_dist")  # (J, L, N)
+    return dist.mean(0).numpy()
 
 
-def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN) -> float:
+def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN,
+               costs: np.ndarray | None = None) -> float:
     """Patched nearest neighbour (spec F.3): the query cut into contiguous segments of at
     least ``tmin`` frames, each matched to contiguous frames of ``db``, minimising the summed
     frame cost; returned per query frame. ``inf`` when no segmentation fits.
@@ -33,7 +41,7 @@ def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN) -> float:
     n_q, n_d = len(query), len(db)
     if n_q < tmin or n_d < tmin:
         return float("inf")
-    c = frame_costs(query, db)  # (L, N)
+    c = frame_costs(query, db) if costs is None else costs  # (L, N)
     offsets = np.arange(-(n_q - 1), n_d)  # δ = db start − query start
     cols = np.arange(n_q)[:, None] + offsets[None, :]  # db frame matched to query frame m
     inside = (cols >= 0) & (cols < n_d)
@@ -57,9 +65,15 @@ def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN) -> float:
 
 
 def proximity(query: np.ndarray, pool: list[np.ndarray], tmin: int = TMIN) -> float:
-    """min over pool clips of :func:`patched_nn` (``inf`` with no usable clip)."""
-    vals = [patched_nn(query, clip, tmin) for clip in pool if clip.shape[1] == query.shape[1]]
-    return float(min(vals)) if vals else float("inf")
+    """min over pool clips of :func:`patched_nn` (``inf`` with no usable clip). The frame
+    costs against the whole pool are one computation."""
+    clips = [c for c in pool if c.shape[1] == query.shape[1] and len(c) >= tmin]
+    if not clips or len(query) < tmin:
+        return float("inf")
+    costs = frame_costs(query, np.concatenate(clips))
+    edges = np.cumsum([0] + [len(c) for c in clips])
+    return float(min(patched_nn(query, c, tmin, costs[:, a:b])
+                     for c, a, b in zip(clips, edges[:-1], edges[1:], strict=True)))
 
 
 def jerk(x: np.ndarray) -> float:

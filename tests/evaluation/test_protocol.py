@@ -1,0 +1,85 @@
+"""Pairs, the NLA crossfade, and `python -m nmb_lightning.evaluate` on the tiny checkpoint."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nmb_lightning.blending import Schedule, Timeline
+from nmb_lightning.blending.subjects import open_model_cache
+from nmb_lightning.evaluation import category, crossfade, make_pairs, read_pairs, write_pairs
+from nmb_lightning.evaluation.protocol import EvalConfig, Evaluator
+
+from ..conftest import REPO
+
+
+def test_categories_from_file_names():
+    assert category("__Walk") == "walk" and category("Dragon_Fly_Loop") == "walk"
+    assert category("Raptor_Bite2") == "attack" and category("Horse_Gallop") == "run"
+    assert category("Spider_Death") == "die" and category("__Idle") == "idle"
+    assert category("Emote_Dance") == "other"
+
+
+def test_pairs_are_deterministic_and_round_trip(tiny_model, tmp_path):
+    cache = open_model_cache(tiny_model.cache_dir)
+    a = make_pairs(cache, "in_skel", "all_all", 2, seed=42)
+    assert a == make_pairs(cache, "in_skel", "all_all", 2, seed=42)
+    assert all(r.split("/")[0] == t.split("/")[0] and r != t for r, t in a)
+    x = make_pairs(cache, "x_skel", "walk_run", 1)
+    assert x and all(r.split("/")[0] != t.split("/")[0] for r, t in x)
+    assert all("Walk" in r and "Run" in t for r, t in x)
+    write_pairs(tmp_path / "p", a)
+    assert read_pairs(tmp_path / "p") == a
+    with pytest.raises(ValueError, match="unknown category 'swim'"):
+        make_pairs(cache, "in_skel", "swim_all")
+
+
+def test_crossfade_keeps_the_pure_zones(tiny_model):
+    cache = open_model_cache(tiny_model.cache_dir)
+    ev = Evaluator(__import__("nmb_lightning.blending", fromlist=["make_engine"]).make_engine(
+        tiny_model), cache, EvalConfig(steps=2))
+    ref, tgt = ev.subject("Wolf/Wolf___Walk_0"), ev.subject("Wolf/Wolf___Run_0")
+    tl = Timeline(ref.n_frames, tgt.n_frames, 30, "in_skel")
+    alpha = tl.alpha(Schedule("linear"))
+    from nmb_lightning.motion import positions_from_features
+
+    for variant in ("euler", "quaternion"):
+        _, pos, feats = crossfade(ref, tgt, tl, alpha, variant)
+        s, e = tl.transition
+        assert pos.shape[0] == tl.n_out and feats.shape == (tl.n_out - 1, *ref.features.shape[1:])
+        np.testing.assert_allclose(pos[:s], positions_from_features(ref.features)[:s], atol=1e-5)
+        t_pos = positions_from_features(tgt.features)
+        rel = lambda p: p - p[:, :1]  # noqa: E731  (the root trajectory is lerped, not aligned)
+        np.testing.assert_allclose(rel(pos[e:]), rel(t_pos[e - s:]), atol=1e-5)
+
+
+def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
+    out = tmp_path / "eval"
+    res = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
+                          f"ckpt_path={tiny_run['ckpt']}", "steps=2", "repetitions=2",
+                          "pairs.n_per_skel=1", "pairs.limit=2", f"hydra.run.dir={out}"],
+                         cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    rec = json.loads((out / "metrics.json").read_text())
+    rows = {(r["setting"], r["method"]) for r in rec["results"]}
+    assert {("in_skel", "ours_ddim"), ("in_skel", "nla_euler"), ("cross", "ours_ddim"),
+            ("cross", "ours_ddpm"), ("retarget", "ours_ddpm")} <= rows
+    for r in rec["results"]:
+        m = r["metrics"]
+        assert r["pairs"] == 2 and np.isfinite(m["fid"]["mean"]) and m["fid"]["n"] == 2
+        assert np.isfinite(m["jerk_ratio"]["mean"]) and m["proximity"]["mean"] >= 0
+        assert r["per_character"]
+    n_samples = {r["method"]: r["metrics"]["jerk_ratio"]["n"] for r in rec["results"]
+                 if r["setting"] == "cross"}
+    assert n_samples["ours_ddpm"] == 4  # 2 pairs x 2 repetitions, each scored
+    assert (out / "pairs" / "in_skel" / "ref.txt").exists()
+    assert "| in_skel | ours_ddim | 2 |" in res.stdout
+    bad = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
+                          f"ckpt_path={tiny_run['ckpt']}", "settings=[blend]",
+                          f"hydra.run.dir={tmp_path / 'bad'}"], cwd=REPO, capture_output=True,
+                         text=True, timeout=300)
+    assert bad.returncode == 2 and "unknown setting 'blend'" in bad.stderr
