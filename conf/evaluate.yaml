@@ -25,6 +25,8 @@ repetitions: 5           # samples per pair for the stochastic settings
 pool_cap: 30
 seed: 0
 reconstruction: hybrid
+probes: true             # k-NN latent probes (group, action) and a t-SNE picture
+groundtruth: true        # on the zoo: errors against its exact retargeting/blending references
 device: cpu
 out_dir: ${hydra:runtime.output_dir}
 debug_errors: false

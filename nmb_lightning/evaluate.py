@@ -76,11 +76,34 @@ def evaluate(cfg: DictConfig) -> dict:
     record = {"checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
               "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
               "results": results}
+    if cfg.probes:
+        from .evaluation.probes import latent_probes
+
+        record["probes"] = latent_probes(ev.engine, cache, out / "latent_tsne.png")
+        table += "\n\n" + format_probes(record["probes"])
+    gt_index = Path(cache.manifest.get("raw_dir", "")) / "ground_truth" / "index.json"
+    if cfg.groundtruth and gt_index.exists():  # the zoo: errors against exact references
+        from .blending.groundtruth import evaluate as gt_evaluate
+        from .blending.groundtruth import table as gt_table
+
+        record["groundtruth"] = gt_evaluate(cfg.ckpt_path, int(cfg.steps), int(cfg.seed),
+                                            limit=cfg.pairs.limit)
+        table += "\n\nZoo ground truth (canonical units):\n" + gt_table(record["groundtruth"])
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")
     print(table)
     print(f"\nwrote {out / 'metrics.json'}")
     return record
+
+
+def format_probes(p: dict) -> str:
+    lines = ["| probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
+             "|---|---|---|---|---|---|---|"]
+    for task in ("group", "action"):
+        r = p[task]
+        lines.append(f"| {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
+                     f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |")
+    return "\n".join(lines)
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")

@@ -83,3 +83,21 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
                           f"hydra.run.dir={tmp_path / 'bad'}"], cwd=REPO, capture_output=True,
                          text=True, timeout=300)
     assert bad.returncode == 2 and "unknown setting 'blend'" in bad.stderr
+
+
+def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
+    out = tmp_path / "eval"
+    res = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
+                          f"ckpt_path={tiny_run['ckpt']}", f"anytop_ckpt={tiny_anytop}",
+                          "settings=[in_skel]", "methods=[ours_ddim,anytop]", "steps=2",
+                          "pairs.n_per_skel=1", "pairs.limit=2", "groundtruth=false",
+                          f"hydra.run.dir={out}"], cwd=REPO, capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    rec = json.loads((out / "metrics.json").read_text())
+    assert [r["method"] for r in rec["results"]] == ["ours_ddim", "anytop"]
+    p = rec["probes"]
+    for task in ("group", "action"):
+        assert 0 <= p[task]["k5"] <= 1 and 0 < p[task]["chance"] <= 1
+    assert p["group"]["classes"] == 5
+    assert (out / "latent_tsne.png").stat().st_size > 5000
