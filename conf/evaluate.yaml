@@ -25,6 +25,7 @@ repetitions: 5           # samples per pair for the stochastic settings
 pool_cap: 30
 seed: 0
 reconstruction: hybrid
+metric_source: export    # export: positions of the written BVH (spec F.2) | features: before export
 probes: true             # k-NN latent probes (group, action) and a t-SNE picture
 groundtruth: true        # on the zoo: errors against its exact retargeting/blending references
 device: cpu

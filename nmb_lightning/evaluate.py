@@ -45,7 +45,8 @@ def evaluate(cfg: DictConfig) -> dict:
     ecfg = EvalConfig(steps=int(cfg.steps), overlap=int(cfg.overlap),
                       schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
                       repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
-                      seed=int(cfg.seed), reconstruction=cfg.reconstruction)
+                      seed=int(cfg.seed), reconstruction=cfg.reconstruction,
+                      metric_source=cfg.metric_source)
     ev = Evaluator(make_engine(model, cfg.device), cache, ecfg, anytop)
     out = Path(cfg.out_dir)
     p = cfg.pairs

@@ -15,6 +15,7 @@ net:
   ablation_target: encoder # encoder | both
   bias_form: key_i         # key_i (reference) | standard
   shared_tables: null      # null: per layer for nmb, shared for anytop
+  checkpointing: false     # recompute layer activations in backward (less memory)
 optimizer:
   _target_: torch.optim.AdamW
   _partial_: true

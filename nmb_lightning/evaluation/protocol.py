@@ -37,6 +37,12 @@ class EvalConfig:
     fid_window: float = 2.0
     seed: int = 0
     reconstruction: str = "hybrid"
+    metric_source: str = "export"  # export: the BVH as written (F.2) | features: before export
+
+    def __post_init__(self) -> None:
+        if self.metric_source not in ("export", "features"):
+            raise ValueError(f"metric_source must be export or features, got "
+                             f"{self.metric_source!r}")
 
 
 @dataclass
@@ -118,10 +124,13 @@ class Evaluator:
                                mode=tl.mode, sampler=sampler, steps=cfg.steps,
                                repetitions=reps, seed=seed)
             for k in range(len(res.features)):
-                ex = features_to_motion(res.features[k], ref.character,
-                                        frame_time=ref.frame_time, mode=cfg.reconstruction)
-                outputs.append((flatten_positions(positions_of(ex.motion), names),
-                                res.features[k]))
+                if cfg.metric_source == "features":
+                    pos = positions_from_features(res.features[k])
+                else:
+                    ex = features_to_motion(res.features[k], ref.character,
+                                            frame_time=ref.frame_time, mode=cfg.reconstruction)
+                    pos = positions_of(ex.motion)
+                outputs.append((flatten_positions(pos, names), res.features[k]))
         s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
         gen_codes = np.concatenate([self.codes(ref, f)[s:e] for _, f in outputs])
         if setting == "retarget":

@@ -30,6 +30,16 @@ def ablation_slots(name: str) -> list[int]:
                          f"{', '.join(ABLATION_SLOTS)})") from None
 
 
+def run_layer(layer: nn.Module, checkpoint: bool, *args) -> torch.Tensor:
+    """One layer, with activation checkpointing while training when asked: its activations
+    are recomputed in the backward pass instead of kept (less memory, ~1/3 more compute)."""
+    if checkpoint and torch.is_grad_enabled() and layer.training:
+        from torch.utils.checkpoint import checkpoint as ckpt
+
+        return ckpt(layer, *args, use_reentrant=False)
+    return layer(*args)
+
+
 def _layers(n: int, shared_tables: bool, d: int, heads: int, **kw) -> nn.ModuleList:
     tables = RelationTables(d, heads) if shared_tables else None
     return nn.ModuleList(STTLayer(d, heads, tables=tables, **kw) for _ in range(n))
@@ -42,8 +52,9 @@ class SemanticEncoder(nn.Module):
     def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
                  ffn: int = 1024, dropout: float = 0.1, head_depth: int = 2,
                  slots: list[int] | None = None, bias_form: str = "key_i",
-                 shared_tables: bool = False):
+                 shared_tables: bool = False, checkpointing: bool = False):
         super().__init__()
+        self.checkpointing = checkpointing
         self.embed = EnrichmentBlock(d, name_dim, slots=slots)
         self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
                               bias_form=bias_form)
@@ -58,7 +69,7 @@ class SemanticEncoder(nn.Module):
         # Codes use clip-local positions: the encoder sees each clip from its own frame 1.
         h = self.embed(x0, cond["rest"], cond["names"], torch.zeros_like(cond["crop_start"]))
         for layer in self.layers:
-            h = layer(h, cond)
+            h = run_layer(layer, self.checkpointing, h, cond)
         w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
         pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
         return self.head(pooled)
@@ -71,9 +82,11 @@ class StochasticDecoder(nn.Module):
     def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
                  ffn: int = 1024, dropout: float = 0.1, modulation: str | None = "inside",
                  slots: list[int] | None = None, bias_form: str = "key_i",
-                 shared_tables: bool = False, n_features: int = 13):
+                 shared_tables: bool = False, n_features: int = 13,
+                 checkpointing: bool = False):
         super().__init__()
         self.d = d
+        self.checkpointing = checkpointing
         self.embed = EnrichmentBlock(d, name_dim, slots=slots)
         self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
                               timestep=True, modulation=modulation, bias_form=bias_form)
@@ -88,7 +101,7 @@ class StochasticDecoder(nn.Module):
         h = self.embed(x_t, cond["rest"], cond["names"], cond["crop_start"])
         temb = sinusoidal(t, self.d)
         for layer in self.layers:
-            h = layer(h, cond, temb, z)
+            h = run_layer(layer, self.checkpointing, h, cond, temb, z)
         h = h[:, 1:]  # drop the rest-pose token
         return torch.cat([self.root_head(h[:, :, :1]), self.joint_head(h[:, :, 1:])], dim=2)
 
@@ -114,12 +127,14 @@ class MotionAutoencoder(nn.Module):
 def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4, heads: int = 4,
                 ffn: int = 1024, dropout: float = 0.1, modulation: str = "inside",
                 head_depth: int = 2, ablation: str = "none", ablation_target: str = "encoder",
-                bias_form: str = "key_i", shared_tables: bool | None = None) -> MotionAutoencoder:
+                bias_form: str = "key_i", shared_tables: bool | None = None,
+                checkpointing: bool = False) -> MotionAutoencoder:
     """The model from plain config values (Hydra calls this).
 
     kind: ``nmb`` or ``anytop``. ablation: ``none``/``wo_rot``/``wo_vel`` removes feature slots
     from the encoder's input (``ablation_target="both"``: from the decoder's input too).
     shared_tables: relation tables shared by all layers (AnyTop) or per layer (NMB, default).
+    checkpointing: recompute each layer's activations in the backward pass (memory for time).
     """
     if kind not in ("nmb", "anytop"):
         raise ValueError(f"unknown model kind {kind!r} (choose nmb or anytop)")
@@ -128,7 +143,7 @@ def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4,
     slots = ablation_slots(ablation)
     shared = (kind == "anytop") if shared_tables is None else shared_tables
     common = dict(d=d, layers=layers, heads=heads, ffn=ffn, dropout=dropout, bias_form=bias_form,
-                  shared_tables=shared)
+                  shared_tables=shared, checkpointing=checkpointing)
     dec_slots = slots if ablation_target == "both" else None
     if kind == "anytop":
         return MotionAutoencoder(StochasticDecoder(name_dim, modulation=None, slots=dec_slots,

@@ -90,6 +90,7 @@ def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
     res = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
                           f"ckpt_path={tiny_run['ckpt']}", f"anytop_ckpt={tiny_anytop}",
                           "settings=[in_skel]", "methods=[ours_ddim,anytop]", "steps=2",
+                          "metric_source=features",
                           "pairs.n_per_skel=1", "pairs.limit=2", "groundtruth=false",
                           f"hydra.run.dir={out}"], cwd=REPO, capture_output=True, text=True,
                          timeout=900)
