@@ -27,9 +27,26 @@ def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor
     :func:`fast_dropout` (the fused CPU path would draw a Bernoulli per attention weight).
     """
     if not training or p <= 0:
-        return F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+        return _fused(q, k, v, mask)
     scores = (q @ k.transpose(-1, -2)) / math.sqrt(q.shape[-1]) + mask
     return fast_dropout(torch.softmax(scores, dim=-1), p, True) @ v
+
+
+def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor
+           ) -> torch.Tensor:
+    """The fused kernel on 4-D views: with 5-D inputs PyTorch's CPU dispatcher falls back to
+    its unfused path (3.7x slower for the temporal attention of a 112-frame blend)."""
+    if q.dim() != 5:
+        return F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+    lead, (h, n_q, dh) = q.shape[:2], q.shape[2:]
+    n_k = k.shape[-2]
+    if mask.shape[0] == 1 and mask.shape[1] == 1:
+        m4 = mask.reshape(1, mask.shape[2], n_q, n_k)
+    else:
+        m4 = mask.expand(*lead, mask.shape[2], n_q, n_k).reshape(-1, mask.shape[2], n_q, n_k)
+    out = F.scaled_dot_product_attention(q.reshape(-1, h, n_q, dh), k.reshape(-1, h, n_k, dh),
+                                         v.reshape(-1, h, n_k, dh), attn_mask=m4)
+    return out.view(*lead, h, n_q, dh)
 
 
 class RelationTables(nn.Module):
