@@ -20,6 +20,7 @@ from . import REGISTRY, Result  # noqa: E402
 from . import blend as _blend  # noqa: E402,F401  (each module registers its benchmarks)
 from . import metrics as _metrics  # noqa: E402,F401
 from . import motion as _motion  # noqa: E402,F401
+from . import network as _network  # noqa: E402,F401
 from . import preprocess as _preprocess  # noqa: E402,F401
 from . import train as _train  # noqa: E402,F401
 

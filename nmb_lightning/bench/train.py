@@ -1,6 +1,7 @@
 """Training-step throughput and peak memory of the paper architecture (H=128, L=4, batch 10 x 40
 frames) on real Truebones and zoo batches, against the same step padded to 143 joints (how the
-reference batches)."""
+reference batches), with counted GFLOP/s against a plain matmul in the same process. Two
+threads by default (``NMB_BENCH_TRAIN_THREADS``): the targets are for this 2-core machine."""
 
 from __future__ import annotations
 
@@ -35,14 +36,17 @@ def pad_batch(batch, n_joints: int):
 
 
 def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
+    import os
     import time
 
     import torch
+    from torch.utils.flop_counter import FlopCounterMode
 
     from ..data.datamodule import MotionDataModule
     from ..lit import NMBLitModule
     from ..model import build_model
 
+    torch.set_num_threads(int(os.environ.get("NMB_BENCH_TRAIN_THREADS", "2")))
     torch.manual_seed(0)
     dm = MotionDataModule(raw_dir=None, cache_dir=cache_dir, embedder="zeros", batch_size=10)
     dm.setup()
@@ -59,20 +63,30 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
                           optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4))
     opt = module.configure_optimizers()
     module.train()
-    times = []
+    from .network import matmul_gflops
+
+    times, flops = [], 0.0
     for k, b in enumerate(batches):
         t0 = time.perf_counter()
+        counter = FlopCounterMode(display=False)
+        if k == 0:  # the first step warms up and counts FLOPs; the timed ones run bare
+            counter.__enter__()
         loss = module._loss(b)["loss"]
         opt.zero_grad()
         loss.backward()
         opt.step()
-        if k:  # the first step warms up
+        if k == 0:
+            counter.__exit__(None, None, None)
+            flops = counter.get_total_flops()
+        else:
             times.append(time.perf_counter() - t0)
     joints = statistics.mean(int(b.motion.shape[2]) for b in batches)
-    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints))
+    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints,
+             float(flops), matmul_gflops()))
 
 
-def _run(cache_dir: Path, padded: bool, repeats: int) -> tuple[list[float], float, float]:
+def _run(cache_dir: Path, padded: bool, repeats: int
+         ) -> tuple[list[float], float, float, float, float]:
     ctx = mp.get_context("spawn")  # a fresh process: its peak RSS is this measurement's own
     q = ctx.Queue()
     p = ctx.Process(target=_measure, args=(str(cache_dir), padded, repeats, q))
@@ -86,8 +100,7 @@ def _run(cache_dir: Path, padded: bool, repeats: int) -> tuple[list[float], floa
 def bench_train(repeats: int) -> list[Result]:
     from ..data.preprocess import preprocess
     from ..data.zoo import ensure_zoo
-
-    repeats = max(2, min(repeats, 4))
+    repeats = max(2, min(repeats, 3))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         sources = {"truebones": shared_data_dir() / "truebones",
@@ -95,14 +108,17 @@ def bench_train(repeats: int) -> list[Result]:
         for name, raw in sources.items():
             cache = Path(tmp) / f"cache_{name}"
             preprocess(raw, cache, embedder="zeros", progress=False, keep_bvh=False)
-            ours, mem, joints = _run(cache, False, repeats)
-            padded, mem_pad, _ = _run(cache, True, repeats)
+            ours, mem, joints, flops, limit = _run(cache, False, repeats)
+            padded, mem_pad, _, _, _ = _run(cache, True, 1)  # one timed padded step: ~1 min each
             r = Result("train", f"step_{name}", 1 / statistics.median(ours),
                        1 / max(ours), 1 / min(ours), "steps/s", True,
                        ratio=statistics.median(padded) / statistics.median(ours),
                        compared_to=f"padded to {JMAX} joints",
                        note=(f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}; "
                              f"peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded step "
-                             f"{statistics.median(padded):.1f} s; targets >= 8x, <= 3 GB"))
+                             f"{statistics.median(padded):.1f} s; {flops / 1e9:.0f} GFLOP "
+                             f"counted = {flops / statistics.median(ours) / 1e9:.0f} GFLOP/s "
+                             f"({100 * flops / statistics.median(ours) / 1e9 / limit:.0f}% of "
+                             f"matmul); targets >= 10x padded, >= 60% of matmul, <= 3 GB"))
             rows.append(r)
     return rows
