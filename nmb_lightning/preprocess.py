@@ -32,6 +32,13 @@ def run(cfg: DictConfig) -> int:
             face_joints=list(cfg.face_joints) if cfg.face_joints else None,
             keep_bvh=bool(cfg.keep_bvh), progress=bool(cfg.progress), **common)
     print("\n".join(summary.lines()))
+    if not any(r.status in ("done", "up to date") for r in summary.results):
+        from .data.preprocess import PreprocessError
+
+        first = next(((p, why) for r in summary.results for p, why in r.skipped), None)
+        detail = f"; first: {first[0]}: {first[1]}" if first else ""
+        raise PreprocessError(f"{raw}: no usable clip in any character ({len(summary.results)} "
+                              f"tried{detail})")
     return 0
 
 

@@ -18,6 +18,7 @@ from pathlib import Path  # noqa: E402
 
 from . import REGISTRY, Result  # noqa: E402
 from . import blend as _blend  # noqa: E402,F401  (each module registers its benchmarks)
+from . import gpu as _gpu  # noqa: E402,F401
 from . import metrics as _metrics  # noqa: E402,F401
 from . import motion as _motion  # noqa: E402,F401
 from . import network as _network  # noqa: E402,F401
@@ -37,6 +38,15 @@ def _table(rows: list[Result]) -> str:
     return "\n".join(lines)
 
 
+def _cuda() -> bool:
+    try:
+        import torch
+
+        return torch.cuda.is_available()
+    except ImportError:
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m nmb_lightning.bench",
                                      description="Run nmb-lightning benchmarks.")
@@ -48,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-save", action="store_true", help="print only")
     args = parser.parse_args(argv)
     names = list(REGISTRY) if "all" in args.names else args.names
+    if "all" in args.names and not _cuda():
+        names = [n for n in names if n != "gpu"]  # `all` on a CPU machine: everything else
     unknown = [n for n in names if n not in REGISTRY]
     if unknown:
         print(f"error: unknown benchmark(s) {', '.join(unknown)}; choose from "

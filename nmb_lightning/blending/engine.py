@@ -206,7 +206,7 @@ class BlendEngine:
             other = inv["tgt"][: e - s]
         else:
             other = None
-        a = torch.as_tensor(alpha[s:e])
+        a = torch.as_tensor(alpha[s:e], device=x.device)
         for r in range(len(x)):
             v1 = (other if other is not None else x_T[r, s:e]).reshape(e - s, -1)
             x[r, s:e] = slerp(ref_inv[s:e].reshape(e - s, -1), v1, a).reshape(e - s,

@@ -14,7 +14,7 @@ from .checkpoint import LoadedModel
 from .engine import BlendEngine, BlendResult
 from .export import Exported, features_to_motion, write_outputs
 from .schedules import Schedule
-from .subjects import Subject, crop, load_subject, open_model_cache
+from .subjects import Subject, SubjectError, crop, load_subject, open_model_cache
 
 
 @dataclass
@@ -80,6 +80,13 @@ def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_
         t_load = 0.0
     ref, tgt = crop(ref, ref_range), crop(tgt, tgt_range)
     engine = engine or make_engine(model, device)
+    for s in (ref, tgt):  # name the input, not just the character
+        if s.character.n_joints > engine.max_joints:
+            raise SubjectError(f"{s.source}: {s.character.n_joints} joints, more than the "
+                               f"model's limit of {engine.max_joints}")
+        if mode != "retarget" and s.clip is not None and s.n_frames < overlap:
+            raise SubjectError(f"{s.source}: {s.n_frames} frames, shorter than the overlap "
+                               f"({overlap}); pass a smaller overlap= or a longer clip")
     result = engine.blend(ref, tgt, overlap=overlap, schedule=schedule, mode=mode,
                           sampler=sampler, steps=steps, repetitions=repetitions, seed=seed,
                           inversion=inversion)

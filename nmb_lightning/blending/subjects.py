@@ -134,6 +134,8 @@ def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
 
 def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
                       face_joints: list[str] | None, embedder: str) -> Subject:
+    if path.is_dir():
+        raise SubjectError(f"{path}: is a directory, not a BVH file")
     if not path.is_file():
         raise SubjectError(f"{path}: no such BVH file")
     from ..motion import choose_rest_file, read_clip
@@ -176,14 +178,14 @@ def _prepared(path: Path, folder: Path, name: str, cache: MotionCache, side_root
     preprocess(folder, side, embedder=embedder, character=name, face_joints=face_joints,
                keep_bvh=False, progress=False, overwrite=True)
     side_cache = open_cache(side)
-    if name not in side_cache.characters:
-        why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
-        raise SubjectError(f"{shown}: cannot be prepared ({why})")
     skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
-    if path.name in skipped:
+    if path.name in skipped:  # the file's own problem first: it says the most
         if "joints differ" in skipped[path.name]:
             raise _OtherSkeleton()
         raise SubjectError(f"{shown}: {skipped[path.name]}")
+    if name not in side_cache.characters:
+        why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
+        raise SubjectError(f"{shown}: cannot be prepared ({why})")
     data = character_data(side_cache, name, stats_from=cache)
     sub = subject_from_raw(path, data, folder, face_joints=face_joints)
     sub.source = str(shown)

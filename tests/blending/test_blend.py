@@ -107,7 +107,7 @@ def test_too_many_joints_and_ranges(tiny_model, tmp_path):
     from nmb_lightning.blending import BlendEngine, BlendError, SubjectError
 
     small = BlendEngine(tiny_model.net, max_joints=10)
-    with pytest.raises(BlendError, match="more than the model's limit of 10"):
+    with pytest.raises((BlendError, SubjectError), match="more than the model.s limit of 10"):
         blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
                     engine=small, **FAST)
     out = blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
