@@ -90,8 +90,9 @@ def test_cli_blend_and_user_errors(tiny_run, tmp_path):
     assert "linear" in (tmp_path / "out" / "blend.zones.json").read_text()
     cases = {
         "no such checkpoint": [f"ckpt_path={tmp_path / 'nope.ckpt'}", "ref=a", "tgt=b"],
-        "overlap 500": [f"ckpt_path={tiny_run['ckpt']}", "ref=Wolf/Wolf___Walk_0",
-                        "tgt=Wolf/Wolf___Run_0", "overlap=500"],
+        "shorter than the overlap (500)": [f"ckpt_path={tiny_run['ckpt']}",
+                                           "ref=Wolf/Wolf___Walk_0", "tgt=Wolf/Wolf___Run_0",
+                                           "overlap=500"],
         "not a BVH file": [f"ckpt_path={tiny_run['ckpt']}", "ref=Nobody/clip", "tgt=Wolf"],
         "unknown schedule": [f"ckpt_path={tiny_run['ckpt']}", "ref=Wolf/Wolf___Walk_0",
                              "tgt=Wolf/Wolf___Run_0", "schedule.kind=cubic"],
