@@ -95,6 +95,16 @@ class NMBLitModule(L.LightningModule):
         self.log("train/lr", self.optimizers().param_groups[0]["lr"], batch_size=len(batch))
         return losses["loss"]
 
+    def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
+        # Test hook: NMB_DEBUG_KILL_AT_STEP=N SIGKILLs the run after step N (resume tests).
+        import os
+
+        kill = int(os.environ.get("NMB_DEBUG_KILL_AT_STEP", "0") or 0)
+        if kill and self.global_step == kill:
+            import signal
+
+            os.kill(os.getpid(), signal.SIGKILL)
+
     def validation_step(self, batch: MotionBatch, batch_idx: int) -> None:
         # Same noise and timesteps at every validation, so the curve measures the model only.
         g = torch.Generator(device=batch.motion.device).manual_seed(1000 + batch_idx)

@@ -25,8 +25,9 @@ def cache(shared_data, tmp_path_factory) -> Path:
     return out
 
 
-def train(run_dir: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
+def train(run_dir: Path, *overrides: str, check: bool = True,
+          env: dict | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true", **(env or {})}
     res = subprocess.run([sys.executable, "-m", "nmb_lightning.train", f"hydra.run.dir={run_dir}",
                           *overrides], cwd=REPO, env=env, capture_output=True, text=True,
                          timeout=600)
@@ -84,6 +85,46 @@ def test_resume_continues_exactly(cache, tmp_path):
         assert b[step] == pytest.approx(a[step], rel=1e-5), (a, b)
     lr = ckpt["lr_schedulers"][0]
     assert lr["last_epoch"] == 6
+
+
+def _kill_env(**kw) -> dict:
+    return {k: str(v) for k, v in kw.items()}
+
+
+def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
+    common = [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
+              "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
+              "data.val_fraction=0"]
+    full = tmp_path / "full"
+    train(full, *common, "trainer.max_steps=6")
+    run = tmp_path / "run"
+    killed = train(run, *common, "trainer.max_steps=6", check=False,
+                   env=_kill_env(NMB_DEBUG_KILL_AT_STEP=5))
+    assert killed.returncode == -9  # SIGKILL after step 5: at most the checkpoint interval lost
+    ckpt = torch.load(run / "checkpoints/last.ckpt", weights_only=True)
+    assert ckpt["global_step"] == 3
+    train(tmp_path / "resumed", *common, "trainer.max_steps=6",
+          f"ckpt_path={run / 'checkpoints/last.ckpt'}")
+    a, b = _losses(full), _losses(tmp_path / "resumed")
+    for step in (3, 4, 5):
+        assert b[step] == pytest.approx(a[step], rel=1e-5), (a, b)
+
+
+def test_sigkill_during_checkpoint_save_keeps_the_previous_one(cache, tmp_path):
+    common = [*tiny(cache), "trainer.val_check_interval=1000", "data.val_fraction=0",
+              "callbacks.model_checkpoint.every_n_train_steps=2", "trainer.max_steps=6"]
+    run = tmp_path / "run"
+    # saves at step 2 (step file, last) and step 4 (step file, last): die inside the 4th
+    killed = train(run, *common, check=False, env=_kill_env(NMB_DEBUG_KILL_IN_SAVE=4))
+    assert killed.returncode == -9
+    last = run / "checkpoints" / "last.ckpt"
+    ckpt = torch.load(last, weights_only=True)  # complete, not truncated
+    assert ckpt["global_step"] == 2
+    assert torch.load(run / "checkpoints" / "step0000004.ckpt", weights_only=True)[
+        "global_step"] == 4
+    train(tmp_path / "resumed", *common, f"ckpt_path={last}")
+    again = torch.load(tmp_path / "resumed" / "checkpoints" / "last.ckpt", weights_only=True)
+    assert again["global_step"] == 6  # continued from step 2 to the end
 
 
 def test_wandb_offline_run(cache, tmp_path):
