@@ -26,7 +26,10 @@ def sixd_to_rotmat(d6: torch.Tensor) -> torch.Tensor:
     """6D [col0, col1] (..., 6) -> (..., 3, 3) by Gram–Schmidt (roma), NaN-safe as the
     reference's 'safe' variant (nan_to_num, +1e-8)."""
     d6 = torch.nan_to_num(d6) + 1e-8
-    return roma.special_gramschmidt(d6.reshape(*d6.shape[:-1], 2, 3).transpose(-1, -2))
+    # epsilon clamps the norms: a zero or parallel pair (which +1e-8 alone does not fix, the
+    # two vectors then being parallel) stays finite instead of NaN
+    return roma.special_gramschmidt(d6.reshape(*d6.shape[:-1], 2, 3).transpose(-1, -2),
+                                    epsilon=1e-8)
 
 
 def geodesic_loss(rot: torch.Tensor, rot_hat: torch.Tensor, frame_mask: torch.Tensor,

@@ -69,11 +69,25 @@ def matrix_to_6d(mats: np.ndarray) -> np.ndarray:
 
 
 def sixd_to_matrix(d6: np.ndarray) -> np.ndarray:
-    """(..., 6) -> (..., 3, 3) by Gram-Schmidt (x = a/|a|, z = x×b/|x×b|, y = z×x)."""
+    """(..., 6) -> (..., 3, 3) by Gram-Schmidt (x = a/|a|, z = x×b/|x×b|, y = z×x).
+
+    Degenerate inputs (NaN, a zero first vector, b parallel to a), which a network can emit,
+    give a valid rotation instead of NaN: the x axis falls back to +X, z to a perpendicular of
+    x. Regular inputs are unaffected.
+    """
+    d6 = np.nan_to_num(np.asarray(d6, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
     a, b = d6[..., 0:3], d6[..., 3:6]
+    na = np.linalg.norm(a, axis=-1, keepdims=True)
+    a = np.where(na < 1e-12, np.array([1.0, 0.0, 0.0]), a)
     x = a / np.linalg.norm(a, axis=-1, keepdims=True)
     z = np.cross(x, b)
-    z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    nz = np.linalg.norm(z, axis=-1, keepdims=True)
+    if np.any(nz < 1e-12):
+        helper = np.where(np.abs(x[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]),
+                          np.array([0.0, 1.0, 0.0]))
+        z = np.where(nz < 1e-12, np.cross(x, helper), z)
+        nz = np.linalg.norm(z, axis=-1, keepdims=True)
+    z = z / nz
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=-1)
 
