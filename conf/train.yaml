@@ -16,6 +16,9 @@ ckpt_path: null        # resume: a checkpoint path (e.g. <run>/checkpoints/last.
 deterministic: false   # torch deterministic algorithms (CPU runs then repeat exactly)
 debug_errors: false    # show tracebacks for user errors
 validate_first: false  # one validation before training (a baseline for the loss curve)
+evaluate: null         # after training, the evaluation protocol: {} for conf/evaluate.yaml's
+                       # defaults, or options, e.g. evaluate={steps:20,settings:[in_skel]}
+rerun_done: false      # multirun: train jobs again that a previous run of the sweep finished
 
 hydra:
   run:

@@ -72,6 +72,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
                 wandb.finish()
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
+    if trainer.is_global_zero and cfg.get("evaluate") is not None:
+        metrics.update(_evaluate_run(cfg, out))
     if trainer.is_global_zero:
         print(f"\nrun directory: {out}")
         ckpt = out / "checkpoints" / "last.ckpt"
@@ -83,14 +85,63 @@ def train(cfg: DictConfig) -> dict[str, float]:
     return metrics
 
 
+def _evaluate_run(cfg: DictConfig, out: Path) -> dict[str, float]:
+    """The evaluation protocol on this run's last checkpoint (``evaluate=`` options merged into
+    conf/evaluate.yaml); metrics.json lands in the run directory, beside .hydra/."""
+    from .evaluate import evaluate
+
+    base = OmegaConf.load(Path(CONFIG_DIR) / "evaluate.yaml")
+    for key in ("defaults", "hydra"):
+        base.pop(key, None)
+    ecfg = OmegaConf.merge(base, {"paths": cfg.paths}, cfg.evaluate or {},
+                           {"ckpt_path": str(out / "checkpoints" / "last.ckpt"),
+                            "out_dir": str(out)})
+    record = evaluate(ecfg)
+    flat = {}
+    for r in record["results"]:
+        for name, m in r["metrics"].items():
+            flat[f"eval/{r['setting']}/{r['method']}/{name}"] = m["mean"]
+    return flat
+
+
+def _job_state(cfg: DictConfig) -> tuple[bool, Path]:
+    """(inside a multirun, this job's directory)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    return hc.mode == RunMode.MULTIRUN, Path(hc.runtime.output_dir)
+
+
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 def main(cfg: DictConfig) -> float | None:
+    import json
+
+    from .utils.fs import atomic_write_text
+
     result: dict = {}
+    multirun, job_dir = _job_state(cfg)
+    done = job_dir / "done.json"
+    if multirun and done.exists() and not cfg.get("rerun_done"):
+        # re-running a sweep (same hydra.sweep.dir) fills in only the missing jobs
+        print(f"{job_dir}: already done (rerun_done=true to train it again)")
+        return json.loads(done.read_text()).get("val/loss")
 
     def task() -> int:
         result.update(train(cfg))
         return 0
 
+    if multirun:  # one failing job must not stop the others: record it and go on
+        try:
+            code = run_user_task(task, debug=True)
+        except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
+            msg = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
+            print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
+            return None
+        (job_dir / "failed.json").unlink(missing_ok=True)
+        atomic_write_text(done, json.dumps(result, indent=1) + "\n")
+        return result.get("val/loss")
     code = run_user_task(task, debug=bool(cfg.get("debug_errors")))
     if code:
         sys.exit(code)
