@@ -36,6 +36,7 @@ def pad_batch(batch, n_joints: int):
 
 
 def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
+    import contextlib
     import os
     import time
 
@@ -68,15 +69,14 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
     times, flops = [], 0.0
     for k, b in enumerate(batches):
         t0 = time.perf_counter()
-        counter = FlopCounterMode(display=False)
-        if k == 0:  # the first step warms up and counts FLOPs; the timed ones run bare
-            counter.__enter__()
-        loss = module._loss(b)["loss"]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+        # the first step warms up and counts FLOPs; the timed ones run bare
+        counter = FlopCounterMode(display=False) if k == 0 else contextlib.nullcontext()
+        with counter:
+            loss = module._loss(b)["loss"]
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
         if k == 0:
-            counter.__exit__(None, None, None)
             flops = counter.get_total_flops()
         else:
             times.append(time.perf_counter() - t0)

@@ -74,8 +74,8 @@ class BlendEngine:
     def batch(self, samples: list[dict]) -> MotionBatch:
         for s in samples:
             if s["motion"].shape[1] > self.max_joints:
-                raise BlendError(f"{s['character']}: {s['motion'].shape[1]} joints, more than "
-                                 f"the model's limit of {self.max_joints}")
+                raise BlendError(f"{s.get('source', s['character'])}: {s['motion'].shape[1]} "
+                                 f"joints, more than the model's limit of {self.max_joints}")
         b = collate_motion(samples, self.window, self.tpose_row)
         return _to(b, self.device)
 
@@ -137,6 +137,10 @@ class BlendEngine:
                              "retargeting reference (mode=retarget)")
         if repetitions < 1:
             raise BlendError(f"repetitions must be >= 1, got {repetitions}")
+        for s in (ref, tgt):  # name the input, not just the timeline
+            if mode != "retarget" and s.clip is not None and s.n_frames < overlap:
+                raise BlendError(f"{s.source}: {s.n_frames} frames, shorter than the overlap "
+                                 f"({overlap}); pass a smaller overlap= or a longer clip")
         tl = Timeline(ref.n_frames, tgt.n_frames, overlap, mode)
         alpha = tl.alpha(schedule)
         sched = self.schedule(steps)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..metrics.functional import joint_errors
 from ..motion import read_clip
 from ..motion.kinematics import global_rotations
 from ..motion.reconstruct import MODES, reconstruct
@@ -39,16 +40,6 @@ def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndar
     rel = np.swapaxes(g[:, inner], -1, -2) @ t[:, inner]
     cos = np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
     return float(np.degrees(np.arccos(cos)).mean())
-
-
-def _errors(pos: np.ndarray, truth: np.ndarray) -> dict[str, float]:
-    n = min(len(pos), len(truth))
-    p, t = pos[:n], truth[:n]
-    world = float(np.linalg.norm(p - t, axis=-1).mean())
-    pr, tr = p.copy(), t.copy()
-    pr[..., [0, 2]] -= pr[:, :1, [0, 2]]
-    tr[..., [0, 2]] -= tr[:, :1, [0, 2]]
-    return {"rr": float(np.linalg.norm(pr - tr, axis=-1).mean()), "world": world}
 
 
 def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None = None,
@@ -70,26 +61,24 @@ def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None
             ref = subject_from_raw(raw / ref_data.record.rest_source, ref_data, raw,
                                    face_tables=tables)
             res = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed)
-            on = ref
         else:
             data = character_data(cache, entry["character"])
             ref = subject_from_raw(raw / entry["ref_clip"], data, raw, face_tables=tables)
             tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw, face_tables=tables)
             res = engine.blend(ref, tgt, overlap=entry["overlap"], steps=steps, seed=seed)
-            on = ref
-        character = on.extra["character"]
+        character = ref.extra["character"]  # results are on the reference's skeleton
         canon, truth_feats = character.process(read_clip(raw / entry["gt"]))
         truth = canon.global_positions()
-        a = on.character.arrays
-        row = {"kind": entry["kind"], "gt": entry["gt"], "joints": on.character.n_joints,
+        a = ref.character.arrays
+        row = {"kind": entry["kind"], "gt": entry["gt"], "joints": ref.character.n_joints,
                "frames": res.timeline.n_out, "seconds": time.perf_counter() - t0}
         for mode in MODES:
             gen = reconstruct(res.features[0], a["parents"], a["offsets"], mode)
             ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
-            row[mode] = {**_errors(gen.positions, truth), "self": gen.position_error,
+            row[mode] = {**joint_errors(gen.positions, truth), "self": gen.position_error,
                          "rot": _rotation_error(gen.local_rotations, canon.rotations,
                                                 a["parents"]),
-                         "exact": _errors(ex.positions, truth)["rr"],
+                         "exact": joint_errors(ex.positions, truth)["rr"],
                          "exact_rot": _rotation_error(ex.local_rotations, canon.rotations,
                                                       a["parents"])}
         rows.append(row)

@@ -7,14 +7,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from ..motion import positions_from_features
 from .checkpoint import LoadedModel
 from .engine import BlendEngine, BlendResult
 from .export import Exported, features_to_motion, write_outputs
 from .schedules import Schedule
-from .subjects import Subject, SubjectError, crop, load_subject, open_model_cache
+from .subjects import Subject, crop, load_subject, open_model_cache
 
 
 @dataclass
@@ -37,13 +35,10 @@ class BlendOutputs:
         s = self.result.timeline.transition[0]
         if s == 0:
             return None
-        ref_pos = positions_from_features(self.ref.features)[:s]
-        gen = self.exported[0].reconstruction.positions[:s]
-        world = float(np.linalg.norm(gen - ref_pos, axis=-1).mean())
-        gen_rr, ref_rr = gen.copy(), ref_pos.copy()
-        gen_rr[..., [0, 2]] -= gen_rr[:, :1, [0, 2]]
-        ref_rr[..., [0, 2]] -= ref_rr[:, :1, [0, 2]]
-        return {"rr": float(np.linalg.norm(gen_rr - ref_rr, axis=-1).mean()), "world": world}
+        from ..metrics.functional import joint_errors
+
+        return joint_errors(self.exported[0].reconstruction.positions[:s],
+                            positions_from_features(self.ref.features)[:s])
 
 
 def make_engine(model: LoadedModel, device: str = "cpu") -> BlendEngine:
@@ -80,13 +75,6 @@ def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_
         t_load = 0.0
     ref, tgt = crop(ref, ref_range), crop(tgt, tgt_range)
     engine = engine or make_engine(model, device)
-    for s in (ref, tgt):  # name the input, not just the character
-        if s.character.n_joints > engine.max_joints:
-            raise SubjectError(f"{s.source}: {s.character.n_joints} joints, more than the "
-                               f"model's limit of {engine.max_joints}")
-        if mode != "retarget" and s.clip is not None and s.n_frames < overlap:
-            raise SubjectError(f"{s.source}: {s.n_frames} frames, shorter than the overlap "
-                               f"({overlap}); pass a smaller overlap= or a longer clip")
     result = engine.blend(ref, tgt, overlap=overlap, schedule=schedule, mode=mode,
                           sampler=sampler, steps=steps, repetitions=repetitions, seed=seed,
                           inversion=inversion)

@@ -76,7 +76,8 @@ class Subject:
                 "names": c.names, "mean": c.mean, "std": c.std,
                 "relations": c.arrays["relations"].astype(np.int64),
                 "distances": c.arrays["distances"].astype(np.int64), "crop_start": 0,
-                "character": c.name, "clip": self.clip or "<rest pose>"}
+                "character": c.name, "clip": self.clip or "<rest pose>",
+                "source": self.source or c.name}
 
 
 class SubjectError(ValueError):
@@ -96,6 +97,15 @@ def character_data(cache: MotionCache, name: str, stats_from: MotionCache | None
                          src.arrays["std"].astype(np.float32))
 
 
+def cached_subject(cache: MotionCache, character: str, stem: str, *,
+                   data: CharacterData | None = None, source: str | None = None) -> Subject:
+    """A clip of the cache as a subject (``data``: the character's conditions, if at hand)."""
+    clip = next(c for c in cache.characters[character].clips if c.stem == stem)
+    return Subject(data or character_data(cache, character),
+                   cache.load_clip(character, stem).astype(np.float64), stem, clip.frame_time,
+                   source or f"{cache.root}/{character}/{stem}")
+
+
 def find_cached_clip(cache: MotionCache, spec: str) -> tuple[str, str] | None:
     """(character, stem) of ``Character/stem`` or a unique stem; None when not in the cache."""
     if "/" in spec and not spec.endswith(".bvh"):
@@ -113,11 +123,7 @@ def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
     """Resolve a clip reference (see the module docstring)."""
     hit = find_cached_clip(cache, spec)
     if hit is not None:
-        char, stem = hit
-        rec = cache.characters[char]
-        clip = next(c for c in rec.clips if c.stem == stem)
-        return Subject(character_data(cache, char), cache.load_clip(char, stem).astype(
-            np.float64), stem, clip.frame_time, f"{cache.root}/{char}/{stem}")
+        return cached_subject(cache, *hit)
     if spec in cache.characters:
         data = character_data(cache, spec)
         rest = np.repeat(data.arrays["rest_features"][None].astype(np.float64),
@@ -146,21 +152,21 @@ def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
     if rest_file.resolve() != path.resolve():
         mine, rest = read_clip(path), read_clip(rest_file)
         same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
-    try:
-        if not same:
-            raise _OtherSkeleton()
-        return _prepared(path, folder, folder.name, cache, side_root, face_joints, embedder)
-    except _OtherSkeleton:
-        # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
-        # its own first frame giving the rest pose
-        alone = side_root / "files" / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[
+    if same:
+        try:
+            return _prepared(path, folder, folder.name, cache, side_root, face_joints, embedder)
+        except _OtherSkeleton:
+            pass
+    # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
+    # its own first frame giving the rest pose
+    alone = side_root / "files" / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[
             :12] / path.stem
-        alone.mkdir(parents=True, exist_ok=True)
-        link = alone / path.name
-        if not link.exists():
-            link.symlink_to(path.resolve())
-        return _prepared(link, alone, path.stem, cache, side_root, face_joints, embedder,
-                         shown=path)
+    alone.mkdir(parents=True, exist_ok=True)
+    link = alone / path.name
+    if not link.exists():
+        link.symlink_to(path.resolve())
+    return _prepared(link, alone, path.stem, cache, side_root, face_joints, embedder,
+                     shown=path)
 
 
 class _OtherSkeleton(Exception):

@@ -154,8 +154,6 @@ def crossfade(ref: Subject, tgt: Subject, tl: Timeline, alpha: np.ndarray,
               variant: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local rotations (T, J, 3, 3), positions (T, J, 3) and features (T-1, J, 13) of the NLA
     crossfade of two cached clips on the blend timeline."""
-    if not ref.character.same_skeleton(tgt.character):
-        raise ValueError("the NLA crossfade needs one skeleton (in-skeleton pairs only)")
     out = nla_crossfade(_motion(ref), _motion(tgt), tl.tgt_s, alpha, variant)
     pos = positions_of(out)
     rec = ref.character.record

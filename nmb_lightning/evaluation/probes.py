@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..blending.engine import BlendEngine
-from ..blending.subjects import Subject, character_data
+from ..blending.subjects import cached_subject, character_data
 from ..data.cache import MotionCache
 from .pairs import category
 
@@ -24,8 +24,7 @@ def clip_descriptors(engine: BlendEngine, cache: MotionCache, min_length: int = 
         for c in data.record.clips:
             if c.n_frames < min_length:
                 continue
-            s = Subject(data, cache.load_clip(name, c.stem).astype(np.float64), c.stem,
-                        c.frame_time)
+            s = cached_subject(cache, name, c.stem, data=data)
             z = engine.encode(engine.batch([s.sample()]))[0, 1:]
             vecs.append(z.mean(0).double().cpu().numpy())
             groups.append(data.record.group)

@@ -12,7 +12,7 @@ import numpy as np
 from ..blending.engine import BlendEngine
 from ..blending.export import features_to_motion
 from ..blending.schedules import Schedule
-from ..blending.subjects import CharacterData, Subject, character_data
+from ..blending.subjects import CharacterData, Subject, cached_subject, character_data
 from ..blending.timeline import Timeline
 from ..data.cache import MotionCache
 from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, flatten_positions
@@ -65,6 +65,7 @@ class Evaluator:
         self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
         self._chars: dict[str, _Char] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
+        self._codes: dict[str, np.ndarray] = {}  # codes of input clips, shared by methods
 
     # --- ground truth ------------------------------------------------------------------------
     def character(self, name: str) -> _Char:
@@ -88,26 +89,26 @@ class Evaluator:
 
     def subject(self, spec: str) -> Subject:
         char, stem = spec.split("/", 1)
-        rec = self.cache.characters[char]
-        clip = next(c for c in rec.clips if c.stem == stem)
-        return Subject(self.character(char).data, self.cache.load_clip(char, stem).astype(
-            np.float64), stem, clip.frame_time, spec)
+        return cached_subject(self.cache, char, stem, data=self.character(char).data,
+                              source=spec)
 
     # --- one pair ----------------------------------------------------------------------------
     def codes(self, subject: Subject, features: np.ndarray | None = None) -> np.ndarray:
-        """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6)."""
+        """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6). An input
+        clip's codes are computed once, whichever methods score it."""
+        if features is None and subject.source in self._codes:
+            return self._codes[subject.source]
         b = self.engine.batch([subject.sample(features)])
-        return self.engine.encode(b)[0, 1:].double().cpu().numpy()
+        z = self.engine.encode(b)[0, 1:].double().cpu().numpy()
+        if features is None:
+            self._codes[subject.source] = z
+        return z
 
     def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
         """Generate and score one pair; returns the per-pair record."""
         cfg = self.cfg
         t0 = time.perf_counter()
-        if setting == "retarget":
-            tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap, "retarget")
-        else:
-            tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap,
-                          "in_skel" if setting == "in_skel" else "cross")
+        tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap, setting)  # settings are modes
         alpha = tl.alpha(cfg.schedule)
         names = ref.character.record.joint_names
         outputs: list[tuple[np.ndarray, np.ndarray]] = []  # (metric positions, features)
@@ -159,17 +160,17 @@ def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[s
         rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k)
         seconds.append(rec["seconds"])
         ch = ev.character(rec["character"])
-        vals = {"fid": F.fid(rec["gen_codes"], rec["ref_codes"])}
         metrics["fid"].update(rec["gen_codes"], rec["ref_codes"])
+        char_vals = per_char[rec["character"]]
+        char_vals["fid"].append(metrics["fid"].last())
         pool = ev.pool(rec["character"])
         for j, x in enumerate(rec["samples"]):
             metrics["proximity"].update(x, pool)
             metrics["jerk_ratio"].update(x, ch.jerk)
             metrics["intra_div_diff"].update(x, ch.intra_div, seed=ev.cfg.seed + 1000 * k + j)
-            vals.setdefault("proximity", F.proximity(x, pool))
-            vals.setdefault("jerk_ratio", F.jerk(x) / ch.jerk)
-        for key, v in vals.items():
-            per_char[rec["character"]][key].append(v)
+            if j == 0:  # the breakdown scores each pair by its first sample
+                for key in ("proximity", "jerk_ratio"):
+                    char_vals[key].append(metrics[key].last())
         if progress:
             progress(setting, method, k + 1, len(pairs), rec)
     summary = {n: {k: float(v) for k, v in m.compute().items()} for n, m in metrics.items()}

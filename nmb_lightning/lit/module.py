@@ -95,12 +95,15 @@ class NMBLitModule(L.LightningModule):
         self.log("train/lr", self.optimizers().param_groups[0]["lr"], batch_size=len(batch))
         return losses["loss"]
 
-    def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
-        # Test hook: NMB_DEBUG_KILL_AT_STEP=N SIGKILLs the run after step N (resume tests).
+    def on_train_start(self) -> None:
+        # Test hook, read once per run: NMB_DEBUG_KILL_AT_STEP=N SIGKILLs the run after step N.
         import os
 
-        kill = int(os.environ.get("NMB_DEBUG_KILL_AT_STEP", "0") or 0)
-        if kill and self.global_step == kill:
+        self._kill_at_step = int(os.environ.get("NMB_DEBUG_KILL_AT_STEP", "0") or 0)
+
+    def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
+        if getattr(self, "_kill_at_step", 0) and self.global_step == self._kill_at_step:
+            import os
             import signal
 
             os.kill(os.getpid(), signal.SIGKILL)

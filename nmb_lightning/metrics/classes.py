@@ -28,6 +28,10 @@ class _PerSample(Metric):
     def _add(self, value: float) -> None:
         self.values.append(torch.tensor([value], dtype=torch.float64, device=self.device))
 
+    def last(self) -> float:
+        """The value the latest ``update`` scored (in this process), e.g. for breakdowns."""
+        return float(self.values[-1])
+
     def compute(self) -> dict[str, torch.Tensor]:
         vals = self.values  # a list, or one tensor once synced across processes
         empty = isinstance(vals, list) and not vals

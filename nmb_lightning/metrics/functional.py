@@ -14,6 +14,18 @@ from scipy import linalg
 TMIN = 15
 
 
+def joint_errors(pos: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    """Mean joint distance over the common frames: ``rr`` with each frame's root x/z removed,
+    ``world`` with the trajectories kept."""
+    n = min(len(pos), len(truth))
+    p, t = pos[:n], truth[:n]
+    world = float(np.linalg.norm(p - t, axis=-1).mean())
+    pr, tr = p.copy(), t.copy()
+    pr[..., [0, 2]] -= pr[:, :1, [0, 2]]
+    tr[..., [0, 2]] -= tr[:, :1, [0, 2]]
+    return {"rr": float(np.linalg.norm(pr - tr, axis=-1).mean()), "world": world}
+
+
 def frame_costs(query: np.ndarray, db: np.ndarray) -> np.ndarray:
     """c[i, k] = mean over joints of ‖query_i[j] − db_k[j]‖₂ (the "loc" cost), (L, N).
 
@@ -133,4 +145,4 @@ def fid(a: np.ndarray, b: np.ndarray, eps: float = 1e-6) -> float:
 
 
 __all__ = ["avg_per_frame_dist", "fid", "frame_costs", "gt_intra_div", "intra_div", "jerk",
-           "patched_nn", "proximity"]
+           "joint_errors", "patched_nn", "proximity"]

@@ -161,8 +161,9 @@ def solve_ik(
             h = h + KABSCH_PRIOR * wsum[None, :, None, None] * eye
             rot[:, m] = kabsch(h) @ ref_m
         g[:, js] = rot
-    if refine_steps > 0:
-        g = _refine(g, targets, par, off, refine_steps, refine_lr)
+    if refine_steps <= 0:
+        return g, x  # the solve placed every joint from its solved parent: x is FK of g
+    g = _refine(g, targets, par, off, refine_steps, refine_lr)
     return g, global_positions(g, targets[:, 0], par, off)
 
 
@@ -184,18 +185,20 @@ def _refine(g: torch.Tensor, targets: torch.Tensor, parents: tuple[int, ...],
     """A few Adam steps on the 6D parameters of the global rotations toward the targets."""
     import roma
 
+    def rotations(p: torch.Tensor) -> torch.Tensor:
+        return roma.special_gramschmidt(p.reshape(*g.shape[:-2], 2, 3).transpose(-1, -2))
+
     p6 = g[..., :, :2].transpose(-1, -2).reshape(*g.shape[:-2], 6).clone().requires_grad_(True)
     opt = torch.optim.Adam([p6], lr=lr)
     with torch.enable_grad():
         for _ in range(steps):
-            rot = roma.special_gramschmidt(p6.reshape(*g.shape[:-2], 2, 3).transpose(-1, -2))
-            err = global_positions(rot, targets[:, 0], parents, offsets) - targets
+            err = global_positions(rotations(p6), targets[:, 0], parents, offsets) - targets
             loss = err.square().sum(-1).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
     with torch.no_grad():
-        return roma.special_gramschmidt(p6.reshape(*g.shape[:-2], 2, 3).transpose(-1, -2))
+        return rotations(p6)
 
 
 def local_from_global(g: torch.Tensor, parents: np.ndarray | list[int]) -> torch.Tensor:

@@ -24,8 +24,12 @@ import torch
 
 from .canonical import CANONICAL_JOINT_CHANNELS, CANONICAL_ROOT_CHANNELS
 from .features import local_rotations_from_features, positions_from_features, root_trajectory
-from .ik import global_positions, local_from_global, solve_ik
-from .kinematics import forward_kinematics, global_rotations
+from .ik import local_from_global, solve_ik
+from .kinematics import (
+    forward_kinematics,
+    global_rotations,
+    positions_from_global_rotations,
+)
 from .motion import Motion
 
 MODES = ("positions_ik", "rotations", "hybrid")
@@ -117,9 +121,9 @@ def to_original_space(motion: Motion, raw_offsets: np.ndarray, rest_rotations: n
 def positions_of(motion: Motion) -> np.ndarray:
     """Global joint positions (F, J, 3) of a motion drawn with its rest offsets (the BVH as a
     viewer shows it; non-root position channels ignored)."""
-    g = torch.from_numpy(global_rotations(motion.rotations, motion.parents))
-    return global_positions(g, torch.from_numpy(motion.translations[:, 0]), motion.parents,
-                            torch.from_numpy(motion.offsets)).numpy()
+    return positions_from_global_rotations(global_rotations(motion.rotations, motion.parents),
+                                           motion.offsets, motion.translations[:, 0],
+                                           motion.parents)
 
 
 __all__ = ["MODES", "Reconstruction", "canonical_motion", "check_mode", "positions_of",

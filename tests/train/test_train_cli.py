@@ -67,10 +67,15 @@ def _losses(run: Path) -> dict[int, float]:
     return {int(r["step"]): float(r["train/loss"]) for r in rows}
 
 
+def _deterministic(cache: Path) -> list[str]:
+    """Tiny deterministic CPU runs, checkpoint every 3 steps, every step logged."""
+    return [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
+            "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
+            "data.val_fraction=0"]
+
+
 def test_resume_continues_exactly(cache, tmp_path):
-    common = [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
-              "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
-              "data.val_fraction=0"]
+    common = _deterministic(cache)
     full = tmp_path / "full"
     train(full, *common, "trainer.max_steps=6")
     half = tmp_path / "half"
@@ -92,9 +97,7 @@ def _kill_env(**kw) -> dict:
 
 
 def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
-    common = [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
-              "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
-              "data.val_fraction=0"]
+    common = _deterministic(cache)
     full = tmp_path / "full"
     train(full, *common, "trainer.max_steps=6")
     run = tmp_path / "run"
