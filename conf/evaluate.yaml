@@ -2,6 +2,7 @@
 defaults:
   - paths: default
   - _self_
+  - sweep: null          # a named sweep of sweeps/sweep/ (with -m): sweep=schedule_ablation
 
 ckpt_path: ???
 anytop_ckpt: null        # the AnyTop baseline (train it with model=anytop); null: skipped
@@ -31,6 +32,8 @@ groundtruth: true        # on the zoo: errors against its exact retargeting/blen
 device: cpu
 out_dir: ${hydra:runtime.output_dir}
 debug_errors: false
+rerun_done: false        # multirun: evaluate again jobs that a previous run of the sweep finished
+threads: null            # torch CPU threads (parallel jobs: 1 each)
 
 hydra:
   run:

@@ -9,6 +9,8 @@ defaults:
   - callbacks: default
   - experiment: quickstart
   - debug: null
+  - sweep: null          # a named sweep of sweeps/sweep/ (with -m): sweep=feature_ablation_zoo
+  - hparams_search: null # an Optuna study of sweeps/hparams_search/: hparams_search=nmb_zoo
 
 task_name: train
 seed: 42
@@ -19,6 +21,7 @@ validate_first: false  # one validation before training (a baseline for the loss
 evaluate: null         # after training, the evaluation protocol: {} for conf/evaluate.yaml's
                        # defaults, or options, e.g. evaluate={steps:20,settings:[in_skel]}
 rerun_done: false      # multirun: train jobs again that a previous run of the sweep finished
+threads: null          # torch CPU threads of this job (parallel jobs: 1 each); null: torch's default
 
 hydra:
   run:

@@ -11,6 +11,12 @@ from omegaconf import OmegaConf
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
+# Our Hydra plugins (sweeps search path, Optuna sweeper) live in a portion of the hydra_plugins
+# namespace inside this package; Hydra scans that namespace when an entry point starts.
+_PLUGINS = str(Path(__file__).resolve().parent / "_plugins")
+if _PLUGINS not in sys.path:
+    sys.path.append(_PLUGINS)
+
 if not OmegaConf.has_resolver("basename"):
     OmegaConf.register_new_resolver("basename", lambda p: Path(str(p)).name or "data")
 
@@ -35,3 +41,11 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
                if isinstance(exc, MissingMandatoryValue) else str(exc))
         print(f"error: {msg}", file=sys.stderr)
         return 2
+
+
+def set_threads(threads: int | None) -> None:
+    """Torch CPU threads of this process; parallel sweep jobs want 1 each, not all cores each."""
+    if threads:
+        import torch
+
+        torch.set_num_threads(int(threads))

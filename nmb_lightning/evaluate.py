@@ -3,19 +3,18 @@
 Generates (or reads) the benchmark pairs, runs every method of each setting (in-skeleton:
 ours, AnyTop, NLA crossfades; cross-skeleton: ours DDIM and DDPM; retargeting: ours DDPM),
 prints the table and writes ``metrics.json`` and the pair lists into the run directory.
-Returns the in-skeleton FID of ours, so sweeps can optimise it.
+Returns the flat metrics (``eval/<setting>/<method>/<metric>``), so sweeps can optimise them.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from .cli import CONFIG_DIR, run_user_task
+from .cli import CONFIG_DIR, set_threads
 
 
 def evaluate(cfg: DictConfig) -> dict:
@@ -107,21 +106,20 @@ def format_probes(p: dict) -> str:
     return "\n".join(lines)
 
 
+def flat_metrics(record: dict) -> dict[str, float]:
+    """``eval/<setting>/<method>/<metric>`` -> mean: what sweeps optimise and report."""
+    return {f"eval/{r['setting']}/{r['method']}/{name}": m["mean"]
+            for r in record["results"] for name, m in r["metrics"].items()}
+
+
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")
-def main(cfg: DictConfig) -> float | None:
-    result: dict = {}
+def main(cfg: DictConfig) -> dict | None:
+    """Returns the flat metrics (a multirun job records them in done.json)."""
+    from .sweeps.jobs import run_cli_job
 
-    def task() -> int:
-        result.update(evaluate(cfg))
-        return 0
-
-    code = run_user_task(task, debug=bool(cfg.get("debug_errors")))
-    if code:
-        sys.exit(code)
-    for r in result.get("results", []):
-        if r["setting"] == "in_skel" and r["method"] == "ours_ddim":
-            return r["metrics"]["fid"]["mean"]
-    return None
+    set_threads(cfg.get("threads"))
+    return run_cli_job(lambda: flat_metrics(evaluate(cfg)), debug=bool(cfg.get("debug_errors")),
+                       rerun_done=bool(cfg.get("rerun_done")))
 
 
 if __name__ == "__main__":

@@ -1,19 +1,18 @@
 """``python -m nmb_lightning.train``: train NMB (or the AnyTop baseline) with Hydra configs.
 
 With no arguments it runs the ``quickstart`` experiment on the procedural zoo. Returns the
-final validation loss, so Hydra sweepers can optimise it.
+run's metrics, so sweepers (Optuna) can optimise any of them.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from .cli import CONFIG_DIR, run_user_task
+from .cli import CONFIG_DIR, set_threads
 
 os.environ.setdefault("WANDB_MODE", "offline")  # no account needed; `wandb sync` later
 
@@ -55,10 +54,18 @@ def train(cfg: DictConfig) -> dict[str, float]:
     module = instantiate(cfg.model)
     module.inference_config = inference_config(cfg, datamodule)
     loggers = _instantiate_all(cfg.get("logger"))
-    trainer = instantiate(cfg.trainer, callbacks=_instantiate_all(cfg.get("callbacks")),
-                          logger=loggers or False, plugins=[AtomicCheckpointIO()])
+    callbacks = _instantiate_all(cfg.get("callbacks"))
+    pruning = None
+    if cfg.get("optuna_trial") is not None:  # a trial of hydra/sweeper=optuna
+        from .sweeps.optuna import job_pruning_callback
+
+        pruning = job_pruning_callback(int(cfg.optuna_trial))
+        callbacks.append(pruning)
+    trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
+                          plugins=[AtomicCheckpointIO()])
     out = Path(cfg.paths.output_dir)
-    OmegaConf.save(cfg, out / "config.yaml", resolve=True)
+    if trainer.is_global_zero:  # DDP ranks share the job's directory
+        OmegaConf.save(cfg, out / "config.yaml", resolve=True)
     try:
         if cfg.get("validate_first") and not cfg.get("ckpt_path"):
             first = trainer.validate(module, datamodule=datamodule, verbose=False)
@@ -72,7 +79,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
                 wandb.finish()
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
-    if trainer.is_global_zero and cfg.get("evaluate") is not None:
+    if pruning is not None and pruning.pruned_at is not None:
+        metrics.update(pruned=True, pruned_at_step=pruning.pruned_at)
+    elif trainer.is_global_zero and cfg.get("evaluate") is not None:
         metrics.update(_evaluate_run(cfg, out))
     if trainer.is_global_zero:
         print(f"\nrun directory: {out}")
@@ -88,7 +97,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
 def _evaluate_run(cfg: DictConfig, out: Path) -> dict[str, float]:
     """The evaluation protocol on this run's last checkpoint (``evaluate=`` options merged into
     conf/evaluate.yaml); metrics.json lands in the run directory, beside .hydra/."""
-    from .evaluate import evaluate
+    from .evaluate import evaluate, flat_metrics
 
     base = OmegaConf.load(Path(CONFIG_DIR) / "evaluate.yaml")
     for key in ("defaults", "hydra"):
@@ -96,56 +105,27 @@ def _evaluate_run(cfg: DictConfig, out: Path) -> dict[str, float]:
     ecfg = OmegaConf.merge(base, {"paths": cfg.paths}, cfg.evaluate or {},
                            {"ckpt_path": str(out / "checkpoints" / "last.ckpt"),
                             "out_dir": str(out)})
-    record = evaluate(ecfg)
-    flat = {}
-    for r in record["results"]:
-        for name, m in r["metrics"].items():
-            flat[f"eval/{r['setting']}/{r['method']}/{name}"] = m["mean"]
-    return flat
-
-
-def _job_state(cfg: DictConfig) -> tuple[bool, Path]:
-    """(inside a multirun, this job's directory)."""
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    hc = HydraConfig.get()
-    return hc.mode == RunMode.MULTIRUN, Path(hc.runtime.output_dir)
+    return flat_metrics(evaluate(ecfg))
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
-def main(cfg: DictConfig) -> float | None:
-    import json
+def main(cfg: DictConfig) -> dict | None:
+    """Returns the run's metrics (val/loss, eval/...; ``pruned`` for a pruned Optuna trial)."""
+    from .sweeps.jobs import job_state, run_cli_job
 
-    from .utils.fs import atomic_write_text
+    set_threads(cfg.get("threads"))
+    if job_state()[0]:
+        from .sweeps.ddp import patch_lightning_for_multirun
 
-    result: dict = {}
-    multirun, job_dir = _job_state(cfg)
-    done = job_dir / "done.json"
-    if multirun and done.exists() and not cfg.get("rerun_done"):
-        # re-running a sweep (same hydra.sweep.dir) fills in only the missing jobs
-        print(f"{job_dir}: already done (rerun_done=true to train it again)")
-        return json.loads(done.read_text()).get("val/loss")
+        patch_lightning_for_multirun()
+    return run_cli_job(lambda: train(cfg), debug=bool(cfg.get("debug_errors")),
+                       rerun_done=bool(cfg.get("rerun_done")), is_writer=_is_rank_zero)
 
-    def task() -> int:
-        result.update(train(cfg))
-        return 0
 
-    if multirun:  # one failing job must not stop the others: record it and go on
-        try:
-            code = run_user_task(task, debug=True)
-        except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
-            msg = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-            atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
-            print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
-            return None
-        (job_dir / "failed.json").unlink(missing_ok=True)
-        atomic_write_text(done, json.dumps(result, indent=1) + "\n")
-        return result.get("val/loss")
-    code = run_user_task(task, debug=bool(cfg.get("debug_errors")))
-    if code:
-        sys.exit(code)
-    return result.get("val/loss")
+def _is_rank_zero() -> bool:
+    from lightning.fabric.utilities.rank_zero import rank_zero_only
+
+    return getattr(rank_zero_only, "rank", 0) == 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,64 @@
+"""One Hydra multirun job: record its outcome so a sweep survives failures and can be resumed.
+
+Each job directory gets ``done.json`` (the job's metrics) or ``failed.json`` (one-line error). A
+re-run of the same sweep (same ``hydra.sweep.dir``) returns the recorded metrics of finished jobs
+without running them again, and retries the failed and missing ones.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from ..cli import run_user_task
+from ..utils.fs import atomic_write_text
+
+
+def job_state() -> tuple[bool, Path]:
+    """(inside a multirun, this job's output directory)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    return hc.mode == RunMode.MULTIRUN, Path(hc.runtime.output_dir)
+
+
+def run_cli_job(task: Callable[[], dict], debug: bool = False, rerun_done: bool = False,
+                is_writer: Callable[[], bool] = lambda: True) -> dict | None:
+    """Run ``task`` (returning flat metrics) as a single run or as one multirun job.
+
+    A single run exits with run_user_task's code on user errors. Inside a multirun any failure
+    is recorded in ``failed.json`` and the sweep goes on; the return value (metrics, or None for
+    a failed job) is what sweepers such as Optuna read. ``is_writer`` is false on DDP ranks > 0.
+    """
+    multirun, job_dir = job_state()
+    result: dict = {}
+
+    def body() -> int:
+        result.update(task())
+        return 0
+
+    if not multirun:
+        code = run_user_task(body, debug=debug)
+        if code:
+            sys.exit(code)
+        return result
+    done = job_dir / "done.json"
+    if done.exists() and not rerun_done:
+        print(f"{job_dir}: already done (rerun_done=true to run it again)")
+        return json.loads(done.read_text())
+    try:
+        run_user_task(body, debug=True)
+    except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
+        text = str(exc).strip()
+        msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+        if is_writer():
+            atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
+        print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
+        return None
+    if is_writer():
+        (job_dir / "failed.json").unlink(missing_ok=True)
+        atomic_write_text(done, json.dumps(result, indent=1) + "\n")
+    return result

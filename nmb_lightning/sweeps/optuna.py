@@ -1,0 +1,243 @@
+"""Optuna studies as a Hydra sweeper, on optuna's ask/tell API (the published
+hydra-optuna-sweeper needs optuna < 3).
+
+The sweeper asks the study for ``n_jobs`` trials at a time, turns each into a list of overrides,
+hands them to whatever Hydra launcher is configured (basic, joblib, submitit_slurm) and tells the
+study each job's objective. Every trial is a normal multirun job directory. Jobs report their
+validation metric to the same RDB storage as they train (``PruningCallback``), so the study's
+pruner can stop bad trials early; a pruned job returns ``{"pruned": true}`` and the sweeper
+tells the study so. The same storage and study name continue a study: finished trials count
+towards ``n_trials``, trials left running by a killed sweep are marked failed and redone.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+from omegaconf import DictConfig, OmegaConf
+
+TRIAL_KEY = "optuna_trial"  # the override that tells a job which trial it is (storage id)
+
+
+class SweepConfigError(ValueError):
+    """A search space or study option that cannot work."""
+
+
+def _distribution(name: str, value: Any):
+    """An optuna distribution from a Hydra sweep override (``choice``, ``range``, ``interval``,
+    ``tag(log, interval(...))``, ``tag(int, interval(...))``) or a plain list of choices."""
+    import optuna.distributions as D
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
+
+    if isinstance(value, (list, tuple)) or OmegaConf.is_list(value):
+        return D.CategoricalDistribution(list(value))
+    try:
+        override = OverridesParser.create().parse_override(f"{name}={value}")
+    except Exception as exc:  # hydra's grammar errors name the problem
+        raise SweepConfigError(f"search space {name}: cannot parse {value!r}: {exc}") from None
+    v = override.value()
+    if isinstance(v, ChoiceSweep):
+        return D.CategoricalDistribution([x for x in v.list])
+    if isinstance(v, RangeSweep):
+        values = list(override.sweep_iterator())
+        return D.CategoricalDistribution(values)
+    if isinstance(v, IntervalSweep):
+        log = "log" in v.tags
+        if "int" in v.tags or (isinstance(v.start, int) and isinstance(v.end, int) and not log):
+            return D.IntDistribution(int(v.start), int(v.end), log=log)
+        return D.FloatDistribution(float(v.start), float(v.end), log=log)
+    raise SweepConfigError(f"search space {name}: {value!r} is not a sweep (use choice(...), "
+                           "range(...), interval(...) or tag(log, interval(...)))")
+
+
+def search_space(params: Mapping[str, Any] | None) -> dict:
+    """Name -> optuna distribution for every declared parameter."""
+    return {str(k): _distribution(str(k), v) for k, v in (params or {}).items()}
+
+
+def split_arguments(arguments: Sequence[str]) -> tuple[list[str], dict]:
+    """Command-line overrides: (fixed ones passed to every job, sweep ones added to the space)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    fixed, space = [], {}
+    for override in OverridesParser.create().parse_overrides(list(arguments)):
+        if override.is_sweep_override():
+            key = override.get_key_element()
+            space[key] = _distribution(key, override.get_value_element_as_str())
+        else:
+            fixed.append(override.input_line)
+    return fixed, space
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str) and any(c in value for c in " ,()[]{}=:'\""):
+        return "'" + value.replace("'", "\\'") + "'"
+    return str(value)
+
+
+def _instantiate(cfg: Any):
+    from hydra.utils import instantiate
+
+    if cfg is None or (isinstance(cfg, Mapping) and not cfg):
+        return None
+    return instantiate(cfg) if isinstance(cfg, (dict, DictConfig)) else cfg
+
+
+def default_storage(path: Path) -> str:
+    return f"sqlite:///{Path(path).resolve()}"
+
+
+class StudyDriver:
+    """The sweep loop, independent of Hydra's plugin classes (which only delegate here)."""
+
+    def __init__(self, study_name: str, storage: str | None, direction: str, objective: str,
+                 n_trials: int, n_jobs: int, sampler: Any, pruner: Any, params: Any,
+                 enqueue: Sequence[Mapping] | None, prune_on: str) -> None:
+        if direction not in ("minimize", "maximize"):
+            raise SweepConfigError(f"direction {direction!r}: choose minimize or maximize")
+        if n_trials < 1 or n_jobs < 1:
+            raise SweepConfigError(f"n_trials ({n_trials}) and n_jobs ({n_jobs}) must be >= 1")
+        self.study_name, self.storage = study_name, storage
+        self.direction, self.objective, self.prune_on = direction, objective, prune_on
+        self.n_trials, self.n_jobs = int(n_trials), int(n_jobs)
+        self.sampler_cfg, self.pruner_cfg = sampler, pruner
+        self.params = params
+        self.enqueue = [dict(e) for e in (enqueue or [])]
+
+    def open_study(self):
+        import optuna
+
+        if self.storage and self.storage.startswith("sqlite:///"):
+            Path(self.storage[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+        return optuna.create_study(study_name=self.study_name, storage=self.storage,
+                                   sampler=_instantiate(self.sampler_cfg),
+                                   pruner=_instantiate(self.pruner_cfg),
+                                   direction=self.direction, load_if_exists=True)
+
+    def run(self, arguments: Sequence[str], launch, sweep_dir: Path) -> Any:
+        """``launch(list_of_override_lists, first_job_idx)`` -> JobReturns, in order."""
+        from hydra.core.utils import JobStatus
+        from optuna.trial import TrialState
+
+        fixed, extra = split_arguments(arguments)
+        space = {**search_space(OmegaConf.to_container(self.params, resolve=True)
+                                if OmegaConf.is_config(self.params) else self.params), **extra}
+        if not space:
+            raise SweepConfigError("the Optuna sweeper has no parameters: set "
+                                   "hydra.sweeper.params (see sweeps/hparams_search/)")
+        study = self.open_study()
+        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+            study.tell(t.number, state=TrialState.FAIL)  # left running by a killed sweep
+        queued = {json.dumps(t.params, sort_keys=True, default=str)
+                  for t in study.get_trials(deepcopy=False)}
+        for params in self.enqueue:
+            if json.dumps(params, sort_keys=True, default=str) not in queued:
+                study.enqueue_trial(params)
+        counted = (TrialState.COMPLETE, TrialState.PRUNED)
+        job_idx = len(study.get_trials(deepcopy=False))
+        while True:
+            finished = len(study.get_trials(deepcopy=False, states=counted))
+            todo = self.n_trials - finished
+            if todo <= 0:
+                break
+            trials = [study.ask(space) for _ in range(min(self.n_jobs, todo))]
+            overrides = [fixed + [f"{k}={_format(v)}" for k, v in t.params.items()]
+                         + [f"+{TRIAL_KEY}={t._trial_id}"] for t in trials]
+            returns = launch(overrides, job_idx)
+            job_idx += len(trials)
+            for trial, ret in zip(trials, returns, strict=True):
+                value = ret.return_value if ret.status == JobStatus.COMPLETED else None
+                trial.set_user_attr("job_dir", str(getattr(ret, "working_dir", "") or ""))
+                if not isinstance(value, Mapping):
+                    study.tell(trial, state=TrialState.FAIL)
+                elif value.get("pruned"):
+                    study.tell(trial, state=TrialState.PRUNED)
+                elif self.objective not in value or not math.isfinite(value[self.objective]):
+                    study.tell(trial, state=TrialState.FAIL)
+                    print(f"[optuna] trial {trial.number}: no finite {self.objective!r} in "
+                          f"the job's metrics ({', '.join(sorted(value)) or 'none'})")
+                else:
+                    study.tell(trial, float(value[self.objective]))
+        write_results(study, Path(sweep_dir), self)
+        return study
+
+
+def write_results(study, sweep_dir: Path, driver: StudyDriver) -> None:
+    """``optimization_results.yaml`` (best trial) and ``history.csv`` (every trial)."""
+    from optuna.trial import TrialState
+
+    from ..utils.fs import atomic_write_text
+
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    summary: dict[str, Any] = {
+        "study_name": study.study_name, "storage": driver.storage,
+        "direction": driver.direction, "objective": driver.objective,
+        "n_trials": len(study.trials),
+        "states": {s.name.lower(): len(study.get_trials(deepcopy=False, states=(s,)))
+                   for s in TrialState},
+    }
+    if done:
+        best = study.best_trial
+        summary.update(best_value=best.value, best_params=best.params, best_trial=best.number,
+                       best_job_dir=best.user_attrs.get("job_dir"))
+    atomic_write_text(sweep_dir / "optimization_results.yaml", OmegaConf.to_yaml(summary))
+    names = sorted({k for t in study.trials for k in t.params})
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["number", "state", "value", *names, "last_step", "seconds", "job_dir"])
+    for t in study.trials:
+        seconds = ((t.datetime_complete - t.datetime_start).total_seconds()
+                   if t.datetime_complete and t.datetime_start else "")
+        last = max(t.intermediate_values) if t.intermediate_values else ""
+        w.writerow([t.number, t.state.name.lower(), "" if t.value is None else t.value,
+                    *[t.params.get(k, "") for k in names], last, seconds,
+                    t.user_attrs.get("job_dir", "")])
+    atomic_write_text(sweep_dir / "history.csv", buf.getvalue())
+    print(f"[optuna] {summary['states']} -> {sweep_dir / 'optimization_results.yaml'}")
+
+
+class PruningCallback(L.Callback):
+    """Reports the monitored validation metric of a trial to its study and stops the run when the
+    study's pruner says so (the job then returns ``pruned``)."""
+
+    def __init__(self, study, trial_id: int, monitor: str) -> None:
+        import optuna
+
+        self.trial = optuna.trial.Trial(study, trial_id)
+        self.monitor = monitor
+        self.pruned_at: int | None = None
+
+    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if trainer.sanity_checking or not trainer.is_global_zero:
+            return
+        value = trainer.callback_metrics.get(self.monitor)
+        if value is None or trainer.global_step == 0:
+            return
+        self.trial.report(float(value), step=int(trainer.global_step))
+        if self.trial.should_prune():
+            self.pruned_at = int(trainer.global_step)
+            print(f"[optuna] trial pruned at step {self.pruned_at} "
+                  f"({self.monitor} = {float(value):.4f})")
+            trainer.should_stop = True
+
+
+def job_pruning_callback(trial_id: int) -> PruningCallback:
+    """The pruning callback of a trial job, from the sweeper settings Hydra gives every job."""
+    import optuna
+    from hydra.core.hydra_config import HydraConfig
+
+    sweeper = HydraConfig.get().sweeper
+    study = optuna.load_study(study_name=sweeper.study_name, storage=sweeper.storage,
+                              pruner=_instantiate(sweeper.get("pruner")))
+    return PruningCallback(study, int(trial_id), str(sweeper.get("prune_on", "val/loss")))

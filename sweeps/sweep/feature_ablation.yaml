@@ -1,0 +1,20 @@
+# @package _global_
+# The paper's input-feature ablation at paper scale (Truebones, H=128, L=4, 500k steps, 3 seeds),
+# for a GPU cluster; each job evaluates the in-skeleton walk->run benchmark with 100 DDIM steps.
+#   python -m nmb_lightning.train -m sweep=feature_ablation hydra/launcher=slurm \
+#       hydra.launcher.partition=<gpu partition> data.raw_dir=/data/Truebones_Zoo
+defaults:
+  - override /experiment: paper
+
+evaluate:
+  settings: [in_skel]
+  methods: [ours_ddim]
+  steps: 100
+  pairs: {category: walk_run}
+  probes: true
+
+hydra:
+  sweeper:
+    params:
+      +ablation: none,wo_rot,wo_vel
+      seed: 1,2,3

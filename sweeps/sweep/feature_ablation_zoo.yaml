@@ -1,0 +1,49 @@
+# @package _global_
+# The paper's input-feature ablation (Full / w/o Rot / w/o Vel), CPU-sized on the procedural zoo:
+# a small model (H=32, L=2), 2000 steps, 2 seeds; each job then runs the in-skeleton protocol on
+# the walk->run pairs (the paper's ablation benchmark) with 20 respaced DDIM steps.
+#   python -m nmb_lightning.train -m sweep=feature_ablation_zoo
+#   python -m nmb_lightning.report <multirun dir> --name feature_ablation_zoo
+# About 45 minutes on a 2-core CPU (two jobs at a time, one thread each).
+defaults:
+  - override /hydra/launcher: joblib
+
+validate_first: true
+threads: 1
+data:
+  batch_size: 8
+  bucket: true
+model:
+  net:
+    d: 32
+    layers: 2
+    heads: 4
+    ffn: 128
+  optimizer:
+    lr: 1.0e-3
+  scheduler:
+    step_size: 500
+    gamma: 0.7
+trainer:
+  max_steps: 2000
+  val_check_interval: 200
+  limit_val_batches: 4
+  log_every_n_steps: 20
+callbacks:
+  model_checkpoint:
+    every_n_train_steps: 1000
+evaluate:
+  settings: [in_skel]
+  methods: [ours_ddim]
+  steps: 20
+  pairs: {category: walk_run}
+  probes: true
+  groundtruth: false
+
+hydra:
+  launcher:
+    n_jobs: 2
+  sweeper:
+    params:
+      +ablation: none,wo_rot,wo_vel
+      seed: 1,2
