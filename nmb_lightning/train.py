@@ -114,12 +114,18 @@ def main(cfg: DictConfig) -> dict | None:
     from .sweeps.jobs import job_state, run_cli_job
 
     set_threads(cfg.get("threads"))
-    if job_state()[0]:
-        from .sweeps.ddp import patch_lightning_for_multirun
 
-        patch_lightning_for_multirun()
-    return run_cli_job(lambda: train(cfg), debug=bool(cfg.get("debug_errors")),
-                       rerun_done=bool(cfg.get("rerun_done")), is_writer=_is_rank_zero)
+    def run() -> dict | None:
+        return run_cli_job(lambda: train(cfg), debug=bool(cfg.get("debug_errors")),
+                           rerun_done=bool(cfg.get("rerun_done")), is_writer=_is_rank_zero)
+
+    if not job_state()[0]:
+        return run()
+    from .sweeps.ddp import isolated_job, patch_lightning_for_multirun
+
+    patch_lightning_for_multirun()
+    with isolated_job():
+        return run()
 
 
 def _is_rank_zero() -> bool:

@@ -9,8 +9,10 @@ start the ranks themselves and never reach this code.
 
 from __future__ import annotations
 
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 
 def _job_subprocess_cmd(local_rank: int) -> tuple[Sequence[str], str]:
@@ -37,3 +39,20 @@ def patch_lightning_for_multirun() -> None:
 
     for module in (fabric_launcher, pl_launcher):  # the trainer's module imported it by name
         module._hydra_subprocess_cmd = _job_subprocess_cmd
+
+
+@contextmanager
+def isolated_job() -> Iterator[None]:
+    """Leave no DDP state behind for the next job of the same sweep process: Lightning's launcher
+    exports LOCAL_RANK, WORLD_SIZE, MASTER_PORT, ... which would make the next job believe it was
+    started by an external launcher, and the process group would still be open."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        import torch.distributed as dist
+
+        if dist.is_available() and dist.is_initialized():
+            dist.destroy_process_group()
+        os.environ.clear()
+        os.environ.update(saved)

@@ -58,9 +58,19 @@ def _distribution(name: str, value: Any):
                            "range(...), interval(...) or tag(log, interval(...)))")
 
 
+def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in params.items():
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def search_space(params: Mapping[str, Any] | None) -> dict:
-    """Name -> optuna distribution for every declared parameter."""
-    return {str(k): _distribution(str(k), v) for k, v in (params or {}).items()}
+    """Name -> optuna distribution for every declared parameter (``a.b: x`` or nested)."""
+    return {k: _distribution(k, v) for k, v in _flatten(params or {}).items()}
 
 
 def split_arguments(arguments: Sequence[str]) -> tuple[list[str], dict]:
@@ -71,7 +81,7 @@ def split_arguments(arguments: Sequence[str]) -> tuple[list[str], dict]:
     for override in OverridesParser.create().parse_overrides(list(arguments)):
         if override.is_sweep_override():
             key = override.get_key_element()
-            space[key] = _distribution(key, override.get_value_element_as_str())
+            space[key] = _distribution(key, override.input_line.partition("=")[2])
         else:
             fixed.append(override.input_line)
     return fixed, space
@@ -138,13 +148,15 @@ class StudyDriver:
         study = self.open_study()
         for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             study.tell(t.number, state=TrialState.FAIL)  # left running by a killed sweep
-        queued = {json.dumps(t.params, sort_keys=True, default=str)
-                  for t in study.get_trials(deepcopy=False)}
+        queued = {json.dumps(t.params or t.system_attrs.get("fixed_params", {}), sort_keys=True,
+                             default=str) for t in study.get_trials(deepcopy=False)}
         for params in self.enqueue:
             if json.dumps(params, sort_keys=True, default=str) not in queued:
                 study.enqueue_trial(params)
         counted = (TrialState.COMPLETE, TrialState.PRUNED)
-        job_idx = len(study.get_trials(deepcopy=False))
+        # continue the job numbering of a resumed study's folder
+        job_idx = 1 + max((int(p.name) for p in Path(sweep_dir).iterdir() if p.name.isdigit()),
+                          default=-1)
         while True:
             finished = len(study.get_trials(deepcopy=False, states=counted))
             todo = self.n_trials - finished
@@ -157,7 +169,7 @@ class StudyDriver:
             job_idx += len(trials)
             for trial, ret in zip(trials, returns, strict=True):
                 value = ret.return_value if ret.status == JobStatus.COMPLETED else None
-                trial.set_user_attr("job_dir", str(getattr(ret, "working_dir", "") or ""))
+                trial.set_user_attr("job_dir", _job_dir(ret))
                 if not isinstance(value, Mapping):
                     study.tell(trial, state=TrialState.FAIL)
                 elif value.get("pruned"):
@@ -170,6 +182,13 @@ class StudyDriver:
                     study.tell(trial, float(value[self.objective]))
         write_results(study, Path(sweep_dir), self)
         return study
+
+
+def _job_dir(ret) -> str:
+    try:
+        return str(ret.hydra_cfg.hydra.runtime.output_dir)
+    except AttributeError:
+        return ""
 
 
 def write_results(study, sweep_dir: Path, driver: StudyDriver) -> None:

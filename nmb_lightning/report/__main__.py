@@ -1,0 +1,187 @@
+"""``python -m nmb_lightning.report <sweep_dir> [--name NAME]``: a sweep's tables and plots.
+
+Reads every job of a Hydra multirun (train or evaluate; an Optuna study too), groups jobs by the
+overrides that vary (replicates such as ``seed`` averaged) and writes ``reports/<name>.md`` and
+``.csv`` with figures in ``reports/<name>/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .collect import REPLICATE_KEYS, ReportError, Sweep, load_sweep
+
+
+def _git(repo: Path) -> str:
+    try:
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
+                                "nmb_lightning", "conf", "sweeps"], capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+        return head + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (not a git checkout)"
+
+
+def _command(sweep: Sweep) -> str:
+    hydra = sweep.multirun.get("hydra") or {}
+    task = (hydra.get("overrides") or {}).get("task") or []
+    extra = (hydra.get("overrides") or {}).get("hydra") or []
+    extra = [o for o in extra if not o.startswith("hydra.mode")]
+    return " ".join(["python -m nmb_lightning." + sweep.task, "-m", *extra, *task])
+
+
+def _when(sweep: Sweep) -> tuple[str, str, float]:
+    first = sweep.dir / "multirun.yaml"
+    start = first.stat().st_mtime if first.exists() else min(j.dir.stat().st_mtime
+                                                              for j in sweep.jobs)
+    ends = [(j.dir / n).stat().st_mtime for j in sweep.jobs for n in ("done.json", "failed.json")
+            if (j.dir / n).exists()]
+    end = max(ends) if ends else start
+    fmt = "%Y-%m-%d %H:%M:%S UTC"
+    return time.strftime(fmt, time.gmtime(start)), time.strftime(fmt, time.gmtime(end)), end - start
+
+
+def manifest(sweep: Sweep, repo: Path) -> list[str]:
+    start, end, seconds = _when(sweep)
+    data = sorted({str((j.record or {}).get("cache") or (j.config.get("data") or {}).get("raw_dir"))
+                   for j in sweep.jobs if j.record or j.config.get("data")})
+    ckpts = [f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs if j.checkpoint]
+    states = {s: sum(j.status == s for j in sweep.jobs) for s in ("done", "pruned", "failed",
+                                                                    "missing")}
+    import torch
+
+    lines = ["## Manifest", "",
+             f"- command: `{_command(sweep)}`",
+             f"- sweep directory: `{sweep.dir.resolve()}`",
+             f"- code: git `{_git(repo)}`",
+             f"- started {start}, last job finished {end} ({seconds / 60:.1f} min wall clock)",
+             "- jobs: " + ", ".join(f"{v} {k}" for k, v in states.items() if v),
+             f"- machine: {platform.machine()}, {os.cpu_count()} CPU threads, torch "
+             f"{torch.__version__}, Python {platform.python_version()}",
+             "- data: " + ", ".join(f"`{d}`" for d in data if d and d != "None")]
+    if ckpts:
+        lines.append("- checkpoints: " + "; ".join(ckpts[:12]) +
+                     (f"; ... ({len(ckpts)} in all)" if len(ckpts) > 12 else ""))
+    failed = [j for j in sweep.jobs if j.status == "failed"]
+    for j in failed:
+        lines.append(f"- job {j.num} failed: {j.error}")
+    return lines
+
+
+def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = "reports",
+          replicates: tuple[str, ...] = REPLICATE_KEYS, strip: bool = True,
+          strip_steps: int = 20) -> Path:
+    """Write ``<out_dir>/<name>.md`` and ``.csv`` (+ figures in ``<out_dir>/<name>/``)."""
+    from ..utils.fs import atomic_write_text
+    from . import plots
+    from .tables import csv_rows, eval_tables, group_jobs, markdown, probe_rows
+
+    sweep = load_sweep(sweep_dir)
+    name = name or sweep.dir.name
+    out = Path(out_dir)
+    figures = out / name
+    md_path = out / f"{name}.md"
+
+    def rel(p: Path) -> str:
+        return os.path.relpath(p, md_path.parent)
+
+    groups = group_jobs(sweep, replicates)
+    tables = eval_tables(groups)
+    varying = [k for k in sweep.varying() if k not in replicates]
+    reps = [k for k in sweep.varying() if k in replicates]
+    lines = [f"# {name}", "",
+             f"{len(sweep.jobs)} {sweep.task} jobs in `{sweep.dir}`; rows vary "
+             + (", ".join(f"`{k}`" for k in varying) or "nothing")
+             + ("; averaged over " + ", ".join(f"`{k}`" for k in reps) if reps else "") + ".",
+             "Bold: best, underlined: second best (↓ lower is better, ~1 closest to 1).", ""]
+    for t in tables:
+        lines += [f"## {t.setting} / {t.method}", "", markdown(t), "",
+                  f"Mean {t.err_kind}.", ""]
+        png = plots.metric_bars(t, figures / f"metrics_{t.setting}_{t.method}.png")
+        lines += [f"![metrics {t.setting} {t.method}]({rel(png)})", ""]
+    if not tables and any(j.flat for j in sweep.jobs):
+        lines += ["## Final validation loss", "", "| setting | jobs | val/loss ↓ |",
+                  "|---|---|---|"]
+        for g in groups:
+            vals = [j.flat["val/loss"] for j in g.done if "val/loss" in j.flat]
+            if vals:
+                import numpy as np
+
+                lines.append(f"| {g.label} | {len(vals)} | {np.mean(vals):.4f} |")
+        lines.append("")
+    curves = plots.training_curves(groups, figures / "training_curves.png")
+    if curves:
+        lines += ["## Training curves", "", f"![training curves]({rel(curves)})", ""]
+    probes = probe_rows(groups)
+    if probes:
+        lines += ["## Latent k-NN probes", "",
+                  "| setting | probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
+                  "|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {lab} | {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
+                  f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |" for lab, task, r in probes]
+        png = plots.probe_plot(probes, figures / "probes.png")
+        lines += ["", f"![k-NN probes]({rel(png)})", ""]
+    tsne = plots.copy_tsne(groups, figures)
+    if tsne:
+        lines += ["## Latent t-SNE", "", " ".join(f"![{lab}]({rel(p)})" for lab, p in tsne), "",
+                  "Left to right: " + ", ".join(lab for lab, _ in tsne) + ".", ""]
+    if strip:
+        png = plots.blend_strip(groups, figures / "blend_strip.png", steps=strip_steps)
+        if png:
+            lines += ["## Blend frames", "",
+                      f"First in-skeleton benchmark pair of each setting ({strip_steps} DDIM "
+                      "steps), stills from just before to just after the transition.", "",
+                      f"![blend strip]({rel(png)})", ""]
+    if sweep.optuna:
+        from .optuna_report import section
+
+        lines += section(sweep, figures, rel) + [""]
+    lines += manifest(sweep, Path(__file__).resolve().parents[2])
+    atomic_write_text(md_path, "\n".join(lines) + "\n")
+    rows = csv_rows(tables)
+    if rows:
+        fields = list(dict.fromkeys(k for r in rows for k in r))
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+        atomic_write_text(out / f"{name}.csv", buf.getvalue())
+    return md_path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m nmb_lightning.report", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweep_dir", help="a multirun directory (multirun/DATE/TIME or an Optuna "
+                                      "study's folder)")
+    ap.add_argument("--name", help="report name (default: the folder's name)")
+    ap.add_argument("--out", default="reports", help="where the report goes (default: reports)")
+    ap.add_argument("--replicates", default=",".join(REPLICATE_KEYS),
+                    help="overrides averaged over rather than reported as rows "
+                         "(default: %(default)s)")
+    ap.add_argument("--no-strip", action="store_true", help="skip the blend-frame strip")
+    ap.add_argument("--strip-steps", type=int, default=20)
+    args = ap.parse_args(argv)
+    try:
+        md = build(args.sweep_dir, args.name, args.out,
+                   tuple(k for k in args.replicates.split(",") if k), not args.no_strip,
+                   args.strip_steps)
+    except (ReportError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {md}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

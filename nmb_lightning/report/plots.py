@@ -1,0 +1,162 @@
+"""The report's PNG figures (matplotlib, headless): training curves, metric bars with error bars,
+the k-NN probe plot with its chance line, t-SNE pictures, a strip of blend frames."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .tables import EVAL_METRICS, Group, Table  # noqa: E402
+
+_COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def _save(fig, path: Path) -> Path:
+    from ..utils.fs import atomic_path
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def training_curves(groups: list[Group], path: Path,
+                    keys: tuple[str, ...] = ("val/loss", "train/loss")) -> Path | None:
+    """One line per job, coloured by group (replicates share a colour)."""
+    keys = tuple(k for k in keys if any(j.curve(k) for g in groups for j in g.jobs))
+    if not keys:
+        return None
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.2 * len(keys), 3.6), squeeze=False)
+    for ax, key in zip(axes[0], keys, strict=True):
+        for gi, g in enumerate(groups):
+            for k, j in enumerate(g.jobs):
+                pts = j.curve(key)
+                if pts:
+                    s, v = zip(*pts, strict=True)
+                    ax.plot(s, v, color=_COLORS[gi % len(_COLORS)], alpha=0.85, lw=1.2,
+                            ls="--" if j.status == "pruned" else "-",
+                            label=g.label if k == 0 else None)
+        ax.set_xlabel("step")
+        ax.set_ylabel(key)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    return _save(fig, path)
+
+
+def metric_bars(table: Table, path: Path) -> Path:
+    fig, axes = plt.subplots(1, len(EVAL_METRICS), figsize=(3.2 * len(EVAL_METRICS), 3.3))
+    labels = [g.label for g, _ in table.rows]
+    for ax, (name, title, goal) in zip(axes, EVAL_METRICS, strict=True):
+        means = [cells[name].mean if name in cells else np.nan for _, cells in table.rows]
+        errs = [(cells[name].err or 0.0) if name in cells else 0.0 for _, cells in table.rows]
+        x = np.arange(len(labels))
+        ax.bar(x, means, yerr=errs, capsize=4, color=[_COLORS[i % len(_COLORS)] for i in x])
+        if goal == "one":
+            ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
+        ax.set_title(title, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"{table.setting} / {table.method} ({table.err_kind})", fontsize=9)
+    return _save(fig, path)
+
+
+def probe_plot(rows: list[tuple[str, str, dict]], path: Path) -> Path | None:
+    """F1 of the k-NN probes against k, per group; the dotted line is chance."""
+    if not rows:
+        return None
+    tasks = [t for t in ("group", "action") if any(r[1] == t for r in rows)]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.6 * len(tasks), 3.4), squeeze=False)
+    ks = [1, 5, 15, 30]
+    labels = list(dict.fromkeys(r[0] for r in rows))
+    for ax, task in zip(axes[0], tasks, strict=True):
+        chance = None
+        for lab, t, r in rows:
+            if t != task:
+                continue
+            c = _COLORS[labels.index(lab) % len(_COLORS)]
+            ax.plot(ks, [r[f"k{k}"] for k in ks], marker="o", color=c, label=lab)
+            chance = r["chance"]
+        if chance is not None:
+            ax.axhline(chance, color="k", ls=":", lw=1, label="chance")
+        ax.set_xscale("log")
+        ax.set_xticks(ks, [str(k) for k in ks])
+        ax.set_ylim(0, 1)
+        ax.set_xlabel("k (nearest neighbours)")
+        ax.set_ylabel("macro F1")
+        ax.set_title(f"k-NN probe: {task}", fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    return _save(fig, path)
+
+
+def copy_tsne(groups: list[Group], folder: Path) -> list[tuple[str, Path]]:
+    """The first replicate's latent t-SNE picture of each group."""
+    out = []
+    for i, g in enumerate(groups):
+        for j in g.done:
+            src = j.dir / "latent_tsne.png"
+            if src.exists():
+                dst = folder / f"tsne_{i}.png"
+                folder.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dst)
+                out.append((g.label, dst))
+                break
+    return out
+
+
+def blend_strip(groups: list[Group], path: Path, steps: int = 20, frames: int = 6,
+                size: int = 200) -> Path | None:
+    """One row per group: ``frames`` stills across the transition of the first in-skeleton
+    benchmark pair, blended by that group's first checkpoint with its schedule."""
+    from PIL import Image, ImageDraw
+
+    from ..blending import Schedule, blend_clips, load_checkpoint
+    from ..evaluation import read_pairs
+    from ..viz.stick import Panel, render_frames
+
+    rows = []
+    for g in groups:
+        job = next((j for j in g.done if j.checkpoint is not None), None)
+        if job is None:
+            continue
+        pairs_dir = job.dir / "pairs" / "in_skel"
+        pairs = read_pairs(pairs_dir) if (pairs_dir / "ref.txt").exists() else []
+        if not pairs:
+            continue
+        sched = job.config.get("schedule") or (job.config.get("evaluate") or {}).get("schedule")
+        schedule = Schedule(**sched) if isinstance(sched, dict) else None
+        with tempfile.TemporaryDirectory() as tmp:
+            out = blend_clips(load_checkpoint(job.checkpoint), pairs[0][0], pairs[0][1], tmp,
+                              steps=steps, schedule=schedule, gif=False)
+        pos = out.exported[0].reconstruction.positions
+        s, e = out.result.timeline.transition
+        picks = np.linspace(max(s - 10, 0), min(e + 10, len(pos) - 1), frames).round().astype(int)
+        panel = Panel(pos[picks], out.ref.character.parents)
+        stills = render_frames([panel], size=size)
+        rows.append((f"{g.label}: {pairs[0][0]} -> {pairs[0][1]}", stills, picks))
+    if not rows:
+        return None
+    pad = 18
+    img = Image.new("RGB", (frames * size, len(rows) * (size + pad)), (255, 255, 255))
+    draw = ImageDraw.Draw(img)
+    for r, (title, stills, picks) in enumerate(rows):
+        y = r * (size + pad)
+        draw.text((4, y + 2), title + "   frames " + ", ".join(map(str, picks)), fill=(0, 0, 0))
+        for c, still in enumerate(stills):
+            img.paste(still, (c * size, y + pad))
+    from ..utils.fs import atomic_path
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp_path:
+        img.save(tmp_path, format="PNG")
+    return path

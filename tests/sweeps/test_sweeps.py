@@ -1,0 +1,172 @@
+"""Sweeps end to end: a 2x2 ablation multirun and a 3-trial Optuna study (one trial pruned) on
+tiny CPU jobs, then their reports; every named sweep in sweeps/ composes with its command."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from ..conftest import REPO
+
+ENV = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
+
+
+def tiny(data_dir: Path) -> list[str]:
+    return [f"data.data_dir={data_dir}", "data.embedder=zeros", "data.batch_size=4",
+            "model.net.d=32", "model.net.layers=1", "model.net.ffn=64", "trainer.max_steps=6",
+            "trainer.val_check_interval=3", "trainer.limit_val_batches=1",
+            "trainer.log_every_n_steps=1", "validate_first=false",
+            "callbacks.model_checkpoint.every_n_train_steps=6"]
+
+
+def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
+    res = subprocess.run([sys.executable, *args], cwd=REPO, env=ENV, capture_output=True,
+                         text=True, timeout=timeout)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return res
+
+
+def test_ablation_multirun_and_report(tiny_run, tmp_path):
+    sweep = tmp_path / "sweep"
+    run("-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}", *tiny(tiny_run["data_dir"]),
+        "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=1",
+        "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:true,"
+        "groundtruth:false,pairs:{n_per_skel:1,limit:2}}",
+        "+ablation=none,wo_rot", "seed=1,2")
+    jobs = sorted(p.name for p in sweep.iterdir() if p.is_dir())
+    assert jobs == ["0", "1", "2", "3"]  # one directory per job
+    for j in jobs:
+        assert (sweep / j / "metrics.json").exists() and (sweep / j / ".hydra" / "overrides.yaml")
+        assert "eval/in_skel/ours_ddim/fid" in json.loads((sweep / j / "done.json").read_text())
+
+    out = tmp_path / "reports"
+    res = run("-m", "nmb_lightning.report", str(sweep), "--name", "abl", "--out", str(out),
+              "--strip-steps", "2")
+    assert "wrote" in res.stdout
+    md = (out / "abl.md").read_text()
+    table = md[md.index("## in_skel / ours_ddim"):].split("\n\n")[1].splitlines()
+    assert table[0].startswith("| setting | jobs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | "
+                               "IntraDivDiff ↓ | val/loss ↓ |")
+    rows = {r.split("|")[1].strip(): r for r in table[2:]}
+    assert set(rows) == {"Full", "w/o Rot"}  # seeds are averaged, not rows
+    for r in rows.values():
+        cells = [c.strip() for c in r.strip("|").split("|")]
+        assert cells[1] == "2" and all("±" in c for c in cells[2:6])  # mean ± std of 2 seeds
+    assert md.count("**") >= 2  # a best value is marked in each column that differs
+    with (out / "abl.csv").open() as f:
+        data = list(csv.DictReader(f))
+    assert {d["ablation"] for d in data} == {"none", "wo_rot"}
+    assert all(int(d["fid_n"]) == 2 for d in data)
+    for png in ("training_curves.png", "metrics_in_skel_ours_ddim.png", "probes.png",
+                "tsne_0.png", "tsne_1.png", "blend_strip.png"):
+        assert (out / "abl" / png).stat().st_size > 1000, png
+        assert f"abl/{png}" in md
+    assert "command: `python -m nmb_lightning.train -m" in md and "+ablation=none,wo_rot" in md
+
+
+OPTUNA_STUDY = """\
+# @package _global_
+defaults:
+  - override /hydra/sweeper: optuna
+hydra:
+  sweeper:
+    study_name: tiny
+    n_trials: 3
+    pruner:
+      n_startup_trials: 2
+      n_warmup_steps: 0
+    params:
+      model.optimizer.lr: choice(0.003, 0.002, 0.0)
+    enqueue:
+      - {model.optimizer.lr: 0.003}
+      - {model.optimizer.lr: 0.002}
+      - {model.optimizer.lr: 0.0}
+"""
+
+
+def test_optuna_study_prunes_resumes_and_reports(tiny_run, tmp_path):
+    """Two trials learn; the third (lr = 0) reports a worse validation loss than both at its
+    first check, so the median pruner stops it. Re-running tops the same study up."""
+    conf = tmp_path / "conf" / "hparams_search"
+    conf.mkdir(parents=True)
+    (conf / "tiny.yaml").write_text(OPTUNA_STUDY)
+    sweep = tmp_path / "study"
+    args = ["-m", "nmb_lightning.train", "-m", "hparams_search=tiny",
+            f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"hydra.sweep.dir={sweep}",
+            *tiny(tiny_run["data_dir"])]
+    res = run(*args)
+    assert "[optuna] trial pruned at step 3" in res.stdout
+    with (sweep / "history.csv").open() as f:
+        hist = list(csv.DictReader(f))
+    assert [h["state"] for h in hist] == ["complete", "complete", "pruned"]
+    assert hist[2]["model.optimizer.lr"] == "0.0" and hist[2]["last_step"] == "3"
+    assert [Path(h["job_dir"]).name for h in hist] == ["0", "1", "2"]
+    best = OmegaConf.load(sweep / "optimization_results.yaml")
+    assert best["best_params"]["model.optimizer.lr"] in (0.003, 0.002)
+    assert best["states"]["pruned"] == 1
+    assert json.loads((sweep / "2" / "done.json").read_text())["pruned"] is True
+
+    run(*args, "hydra.sweeper.n_trials=4")  # same storage and name: the study continues
+    with (sweep / "history.csv").open() as f:
+        hist = list(csv.DictReader(f))
+    assert len(hist) == 4 and Path(hist[3]["job_dir"]).name == "3"
+
+    out = tmp_path / "reports"
+    run("-m", "nmb_lightning.report", str(sweep), "--name", "study", "--out", str(out))
+    md = (out / "study.md").read_text()
+    assert "## Optuna study" in md and "| parameter | importance (fANOVA) |" in md
+    assert re.search(r"\| 2 \| pruned \| [0-9.]+ \| 0 \| 3 \|", md)
+    assert (out / "study" / "optuna_history.png").stat().st_size > 1000
+
+
+def _sweep_files() -> list[Path]:
+    return sorted((REPO / "sweeps").glob("*/*.yaml"))
+
+
+@pytest.mark.parametrize("path", _sweep_files(), ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_named_sweeps_compose_with_their_documented_command(path):
+    """Each file's header names its command; that command's config composes with the sweep and
+    declares what it sweeps over."""
+    from hydra import compose, initialize_config_dir
+
+    import nmb_lightning.cli  # noqa: F401 - puts our Hydra plugins on the path
+
+    text = path.read_text()
+    m = re.search(r"python -m nmb_lightning\.(train|evaluate) -m (\S+)", text)
+    assert m, f"{path.name}: no 'python -m nmb_lightning.<task> -m ...' command in its header"
+    task, group_choice = m.group(1), m.group(2)
+    assert group_choice == f"{path.parent.name}={path.stem}"
+    overrides = [group_choice] + (["ckpt_path=x.ckpt"] if task == "evaluate" else [])
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose(task, overrides=overrides, return_hydra_config=True)
+    sweeper = cfg.hydra.sweeper
+    if path.parent.name == "hparams_search":
+        assert sweeper._target_.endswith("OptunaSweeper") and sweeper.params
+        from nmb_lightning.sweeps.optuna import search_space
+
+        assert search_space(sweeper.params)  # every declared parameter parses
+    else:
+        assert sweeper.params, f"{path.name}: declares no hydra.sweeper.params"
+
+
+@pytest.mark.slow
+def test_ddp_inside_multirun_jobs(tiny_run, tmp_path):
+    """trainer=ddp_cpu in a sweep: rank 1 of each job runs that job (not the sweep again) in the
+    job's own directory; one directory per job, not per rank."""
+    sweep = tmp_path / "sweep"
+    run("-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}", *tiny(tiny_run["data_dir"]),
+        "trainer=ddp_cpu", "logger=csv", "seed=1,2")
+    assert sorted(p.name for p in sweep.iterdir()) == ["0", "1", "multirun.yaml"]
+    for j in ("0", "1"):
+        assert (sweep / j / "done.json").exists() and (sweep / j / "checkpoints" / "last.ckpt")
+        assert (sweep / j / "train_ddp_rank_1.log").exists()  # the second rank ran this job
+        assert sorted(p.name for p in (sweep / j / "checkpoints").iterdir()) == [
+            "last.ckpt", "step0000006.ckpt"]
