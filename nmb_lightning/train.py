@@ -45,6 +45,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
     from .lit.checkpoint_io import AtomicCheckpointIO
 
+    if cfg.get("ckpt_path") and not Path(cfg.ckpt_path).is_file():  # before any data work
+        raise FileNotFoundError(f"ckpt_path={cfg.ckpt_path}: no such checkpoint file")
     L.seed_everything(cfg.seed, workers=True)
     datamodule = instantiate(cfg.data)
     datamodule.prepare_data()

@@ -6,6 +6,8 @@ lives in nmb_lightning so it is tested and documented with the rest of the code.
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -42,4 +44,12 @@ class OptunaSweeper(Sweeper):
         def launch(overrides: list[list[str]], first: int):
             return self.launcher.launch(overrides, initial_job_idx=first)
 
-        return self.driver.run(arguments, launch, sweep_dir)
+        from nmb_lightning.sweeps.optuna import SweepConfigError
+
+        try:
+            return self.driver.run(arguments, launch, sweep_dir)
+        except SweepConfigError as exc:  # a user mistake: one line, exit 2
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
