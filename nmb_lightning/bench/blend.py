@@ -125,4 +125,39 @@ def bench_blend(repeats: int = 3) -> list[Result]:
                        note="the reference's IK (150 passes), numpy, same frames"))
     exp_row = next(r for r in rows if r.name == "20steps/export")
     exp_row.ratio, exp_row.compared_to = ref_ik / ours, "export_reference_ik150"
+    rss = _peak_rss_gb(threads)
+    rows.append(Result("blend", "peak_rss", rss, rss, rss, "GB", False,
+                       note="a fresh process: build the model, one blend and its export; "
+                            "target <= 1.5 GB"))
     return rows
+
+
+def _blend_once(threads: int, out) -> None:
+    import resource
+
+    import torch
+
+    from ..blending import BlendEngine, features_to_motion
+    from ..model import build_model
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    ref, tgt = synthetic_pair()
+    # 20 respaced steps: each step frees its activations, so the peak does not grow with steps
+    res = BlendEngine(build_model(384)).blend(ref, tgt, overlap=OVERLAP, steps=20)
+    features_to_motion(res.features[0], ref.character, frame_time=ref.frame_time)
+    out.put(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)
+
+
+def _peak_rss_gb(threads: int) -> float:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")  # its peak RSS is the blend's own
+    q = ctx.Queue()
+    p = ctx.Process(target=_blend_once, args=(threads, q))
+    p.start()
+    try:
+        rss = q.get(timeout=900)
+    finally:
+        p.join(timeout=60)
+    return float(rss)

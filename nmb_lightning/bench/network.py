@@ -79,6 +79,27 @@ def _call_seconds(net, batch, repeats: int) -> tuple[list[float], float]:
     return times, float(fc.get_total_flops())
 
 
+def _train_step_seconds(net, batch, repeats: int) -> list[float]:
+    """Loss, backward and AdamW step of the whole autoencoder (encoder + decoder) on ``batch``."""
+    import torch
+
+    from ..lit import NMBLitModule
+
+    module = NMBLitModule(net, optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4))
+    opt = module.configure_optimizers()
+    module.train()
+    times = []
+    for k in range(repeats + 1):  # the first one warms up
+        t0 = time.perf_counter()
+        loss = module._loss(batch)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if k:
+            times.append(time.perf_counter() - t0)
+    return times
+
+
 def matmul_gflops(repeats: int = 10) -> float:
     """GFLOP/s of a (5,000 × 128) @ (128 × 1,024) matmul: this machine's practical limit for
     the network's shapes."""
@@ -116,9 +137,14 @@ def bench_denoise(repeats: int) -> list[Result]:
                       note="(5000x128)@(128x1024) fp32")]
 
 
+def _fit(xs, ts) -> float:
+    return float(np.polyfit(np.log(xs), np.log(ts), 1)[0])
+
+
 @register("growth")
 def bench_growth(repeats: int) -> list[Result]:
-    """Denoising-call time against joints and frames, with the fitted exponents."""
+    """Denoising-call (the blend's unit of work) and train-step time against joints and frames,
+    with the fitted exponents."""
     from ..model import build_model
 
     _threads()
@@ -127,17 +153,45 @@ def bench_growth(repeats: int) -> list[Result]:
     for j in JOINTS:
         for f in FRAMES:
             grid[j, f] = statistics.median(_call_seconds(net, _batch(j, f), 2)[0])
-    rows = []
+    rows = _train_growth()
     for f in FRAMES:
         ts = [grid[j, f] for j in JOINTS]
-        slope = float(np.polyfit(np.log(JOINTS), np.log(ts), 1)[0])
+        slope = _fit(JOINTS, ts)
         rows.append(Result("growth", f"joints_at_{f}f", slope, slope, slope, "exponent", False,
                            note="call s at J=" + ", ".join(f"{j}: {t:.3f}" for j, t in
                                                            zip(JOINTS, ts, strict=True))))
     for j in (24, 48, 143):
         ts = [grid[j, f] for f in FRAMES]
-        slope = float(np.polyfit(np.log(FRAMES), np.log(ts), 1)[0])
+        slope = _fit(FRAMES, ts)
         rows.append(Result("growth", f"frames_at_{j}j", slope, slope, slope, "exponent", False,
                            note="call s at T=" + ", ".join(f"{f}: {t:.3f}" for f, t in
                                                            zip(FRAMES, ts, strict=True))))
     return rows
+
+
+TRAIN_BATCH = 1  # samples per growth step: the exponents, not the absolute time, are the point
+
+
+def _train_growth() -> list[Result]:
+    """Train-step time (batch of 2, paper architecture) against joints at 40 frames and against
+    frames at 48 joints."""
+    import torch
+
+    from ..model import build_model
+
+    torch.manual_seed(0)
+    net = build_model(384)
+    at_40 = [statistics.median(_train_step_seconds(net, _batch(j, 40, TRAIN_BATCH), 1))
+             for j in JOINTS]
+    at_48 = [statistics.median(_train_step_seconds(net, _batch(48, f, TRAIN_BATCH), 1))
+             for f in FRAMES]
+    return [
+        Result("growth", "train_joints_at_40f", _fit(JOINTS, at_40), _fit(JOINTS, at_40),
+               _fit(JOINTS, at_40), "exponent", False,
+               note=f"train step s (batch {TRAIN_BATCH}) at J=" + ", ".join(
+                   f"{j}: {t:.3f}" for j, t in zip(JOINTS, at_40, strict=True))),
+        Result("growth", "train_frames_at_48j", _fit(FRAMES, at_48), _fit(FRAMES, at_48),
+               _fit(FRAMES, at_48), "exponent", False,
+               note=f"train step s (batch {TRAIN_BATCH}) at T=" + ", ".join(
+                   f"{f}: {t:.3f}" for f, t in zip(FRAMES, at_48, strict=True))),
+    ]

@@ -170,3 +170,25 @@ def test_ddp_inside_multirun_jobs(tiny_run, tmp_path):
         assert (sweep / j / "train_ddp_rank_1.log").exists()  # the second rank ran this job
         assert sorted(p.name for p in (sweep / j / "checkpoints").iterdir()) == [
             "last.ckpt", "step0000006.ckpt"]
+
+
+def test_schedule_sweep_over_evaluation_jobs_and_its_report(tiny_run, tmp_path):
+    """The schedule ablation evaluates one checkpoint per schedule (no training); the report has
+    the paper's row names and reads the checkpoint from each job's recorded config."""
+    sweep = tmp_path / "sched"
+    args = ["-m", "nmb_lightning.evaluate", "-m", f"hydra.sweep.dir={sweep}",
+            f"ckpt_path={tiny_run['ckpt']}", "steps=2", "pairs.limit=2", "settings=[in_skel]",
+            "methods=[ours_ddim]", "groundtruth=false", "probes=false", "+schedule=linear,ease"]
+    run(*args)
+    for j in ("0", "1"):
+        done = json.loads((sweep / j / "done.json").read_text())
+        assert "eval/in_skel/ours_ddim/fid" in done
+    again = run(*args)
+    assert again.stdout.count("already done") == 2
+    out = tmp_path / "reports"
+    run("-m", "nmb_lightning.report", str(sweep), "--name", "sched", "--out", str(out),
+        "--strip-steps", "2")
+    md = (out / "sched.md").read_text()
+    assert "| Linear | 1 |" in md and "| Ease 1.0 | 1 |" in md
+    assert "rows vary `schedule`" in md
+    assert (out / "sched" / "blend_strip.png").exists()
