@@ -238,16 +238,19 @@ class PruningCallback(L.Callback):
         self.pruned_at: int | None = None
 
     def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        if trainer.sanity_checking or not trainer.is_global_zero:
+        if trainer.sanity_checking or trainer.global_step == 0:
             return
-        value = trainer.callback_metrics.get(self.monitor)
-        if value is None or trainer.global_step == 0:
-            return
-        self.trial.report(float(value), step=int(trainer.global_step))
-        if self.trial.should_prune():
+        prune = False
+        if trainer.is_global_zero:  # one report per validation; every rank obeys the decision
+            value = trainer.callback_metrics.get(self.monitor)
+            if value is not None:
+                self.trial.report(float(value), step=int(trainer.global_step))
+                prune = self.trial.should_prune()
+                if prune:
+                    print(f"[optuna] trial pruned at step {trainer.global_step} "
+                          f"({self.monitor} = {float(value):.4f})")
+        if trainer.strategy.broadcast(prune, src=0):
             self.pruned_at = int(trainer.global_step)
-            print(f"[optuna] trial pruned at step {self.pruned_at} "
-                  f"({self.monitor} = {float(value):.4f})")
             trainer.should_stop = True
 
 
