@@ -12,7 +12,7 @@ import csv
 import io
 import os
 import platform
-import subprocess
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -20,16 +20,14 @@ from pathlib import Path
 from .collect import REPLICATE_KEYS, ReportError, Sweep, load_sweep
 
 
-def _git(repo: Path) -> str:
-    try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
-                                "nmb_lightning", "conf", "sweeps"], capture_output=True,
-                               text=True, timeout=10).stdout.strip()
-        return head + (" (with uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown (not a git checkout)"
+def _code(sweep: Sweep) -> str:
+    """The commits the jobs recorded (job.json), else this checkout's, said as such."""
+    from ..sweeps.jobs import code_version
+
+    recorded = sorted({j.info["git"] for j in sweep.jobs if j.info.get("git")})
+    if recorded:
+        return ", ".join(f"`{c}`" for c in recorded) + " (recorded by the jobs)"
+    return f"`{code_version()}` (this checkout; the jobs recorded none)"
 
 
 def _command(sweep: Sweep) -> str:
@@ -51,11 +49,12 @@ def _when(sweep: Sweep) -> tuple[str, str, float]:
     return time.strftime(fmt, time.gmtime(start)), time.strftime(fmt, time.gmtime(end)), end - start
 
 
-def manifest(sweep: Sweep, repo: Path) -> list[str]:
+def manifest(sweep: Sweep) -> list[str]:
     start, end, seconds = _when(sweep)
     data = sorted({str((j.record or {}).get("cache") or (j.config.get("data") or {}).get("raw_dir"))
                    for j in sweep.jobs if j.record or j.config.get("data")})
     ckpts = [f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs if j.checkpoint]
+    secs = [j.info["seconds"] for j in sweep.jobs if "seconds" in j.info]
     states = {s: sum(j.status == s for j in sweep.jobs) for s in ("done", "pruned", "failed",
                                                                     "missing")}
     import torch
@@ -63,9 +62,11 @@ def manifest(sweep: Sweep, repo: Path) -> list[str]:
     lines = ["## Manifest", "",
              f"- command: `{_command(sweep)}`",
              f"- sweep directory: `{sweep.dir.resolve()}`",
-             f"- code: git `{_git(repo)}`",
+             f"- code: git {_code(sweep)}",
              f"- started {start}, last job finished {end} ({seconds / 60:.1f} min wall clock)",
-             "- jobs: " + ", ".join(f"{v} {k}" for k, v in states.items() if v),
+             "- jobs: " + ", ".join(f"{v} {k}" for k, v in states.items() if v)
+             + (f"; {sum(secs) / 60:.1f} min of job time, median "
+                f"{statistics.median(secs) / 60:.1f} min a job" if secs else ""),
              f"- machine: {platform.machine()}, {os.cpu_count()} CPU threads, torch "
              f"{torch.__version__}, Python {platform.python_version()}",
              "- data: " + ", ".join(f"`{d}`" for d in data if d and d != "None")]
@@ -146,7 +147,7 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
         from .optuna_report import section
 
         lines += section(sweep, figures, rel) + [""]
-    lines += manifest(sweep, Path(__file__).resolve().parents[2])
+    lines += manifest(sweep)
     atomic_write_text(md_path, "\n".join(lines) + "\n")
     rows = csv_rows(tables)
     if rows:

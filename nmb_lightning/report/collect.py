@@ -30,6 +30,7 @@ class Job:
     record: dict | None = None        # metrics.json: the evaluation record
     error: str | None = None
     config: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)   # job.json: started, seconds, git, host
 
     @property
     def checkpoint(self) -> Path | None:
@@ -92,6 +93,8 @@ def load_job(path: Path) -> Job:
         job.error = json.loads((path / "failed.json").read_text()).get("error")
     if (path / "metrics.json").exists() and job.status == "done":
         job.record = json.loads((path / "metrics.json").read_text())
+    if (path / "job.json").exists():
+        job.info = json.loads((path / "job.json").read_text())
     if not job.config:
         job.config = (job.record or {}).get("config") or _read_yaml(path / ".hydra" / "config.yaml")
     return job

@@ -65,7 +65,7 @@ def history_plot(study, path: Path, objective: str, direction: str) -> Path:
         if t.intermediate_values:
             steps = sorted(t.intermediate_values)
             b.plot(steps, [t.intermediate_values[s] for s in steps],
-                   ls="--" if t.state == TrialState.PRUNED else "-", lw=1.1,
+                   ls="--" if t.state == TrialState.PRUNED else "-", lw=1.1, marker="o", ms=3,
                    color=_COLORS[t.number % len(_COLORS)], label=f"trial {t.number}")
     b.set_xlabel("step")
     b.set_ylabel("reported value (pruning)")

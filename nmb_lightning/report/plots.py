@@ -40,11 +40,18 @@ def training_curves(groups: list[Group], path: Path,
         for gi, g in enumerate(groups):
             for k, j in enumerate(g.jobs):
                 pts = j.curve(key)
-                if pts:
-                    s, v = zip(*pts, strict=True)
-                    ax.plot(s, v, color=_COLORS[gi % len(_COLORS)], alpha=0.85, lw=1.2,
-                            ls="--" if j.status == "pruned" else "-",
-                            label=g.label if k == 0 else None)
+                if not pts:
+                    continue
+                s, v = (np.asarray(a, dtype=float) for a in zip(*pts, strict=True))
+                color = _COLORS[gi % len(_COLORS)]
+                if len(v) > 20:  # noisy per-batch losses: faint raw values, a moving average
+                    ax.plot(s, v, color=color, alpha=0.15, lw=0.8)
+                    w = max(len(v) // 20, 3)
+                    v = np.convolve(v, np.ones(w) / w, mode="valid")
+                    s = s[w - 1:]
+                ax.plot(s, v, color=color, alpha=0.9, lw=1.2,
+                        ls="--" if j.status == "pruned" else "-",
+                        label=g.label if k == 0 else None)
         ax.set_xlabel("step")
         ax.set_ylabel(key)
         ax.set_yscale("log")

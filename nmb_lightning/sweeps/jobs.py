@@ -8,7 +8,10 @@ without running them again, and retries the failed and missing ones.
 from __future__ import annotations
 
 import json
+import platform
+import subprocess
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -49,16 +52,40 @@ def run_cli_job(task: Callable[[], dict], debug: bool = False, rerun_done: bool 
     if done.exists() and not rerun_done:
         print(f"{job_dir}: already done (rerun_done=true to run it again)")
         return json.loads(done.read_text())
+    started = time.time()
     try:
         run_user_task(body, debug=True)
     except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
         text = str(exc).strip()
         msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
         if is_writer():
+            _write_job_record(job_dir, started, "failed")
             atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
         print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
         return None
     if is_writer():
         (job_dir / "failed.json").unlink(missing_ok=True)
+        _write_job_record(job_dir, started, "done")
         atomic_write_text(done, json.dumps(result, indent=1) + "\n")
     return result
+
+
+def code_version() -> str:
+    """The git commit of the running code (``+dirty`` with local changes), or "unknown"."""
+    repo = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], check=True,
+                              capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
+                                "nmb_lightning", "conf", "sweeps"], capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "")
+
+
+def _write_job_record(job_dir: Path, started: float, state: str) -> None:
+    """``job.json``: when and where the job ran and on which code (read by the reports)."""
+    record = {"state": state, "started": started, "seconds": time.time() - started,
+              "git": code_version(), "host": platform.node()}
+    atomic_write_text(job_dir / "job.json", json.dumps(record, indent=1) + "\n")
