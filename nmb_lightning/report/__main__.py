@@ -27,7 +27,8 @@ def _code(sweep: Sweep) -> str:
     recorded = sorted({j.info["git"] for j in sweep.jobs if j.info.get("git")})
     if recorded:
         return ", ".join(f"`{c}`" for c in recorded) + " (recorded by the jobs)"
-    return f"`{code_version()}` (this checkout; the jobs recorded none)"
+    return (f"not recorded by the jobs (a sweep older than job.json); this report was built at "
+            f"`{code_version()}`")
 
 
 def _command(sweep: Sweep) -> str:
