@@ -180,6 +180,7 @@ class StudyDriver:
                           f"the job's metrics ({', '.join(sorted(value)) or 'none'})")
                 else:
                     study.tell(trial, float(value[self.objective]))
+            write_results(study, Path(sweep_dir), self)  # after every batch: progress on disk
         write_results(study, Path(sweep_dir), self)
         return study
 
