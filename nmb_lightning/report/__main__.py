@@ -40,9 +40,10 @@ def _command(sweep: Sweep) -> str:
 
 
 def _when(sweep: Sweep) -> tuple[str, str, float]:
-    first = sweep.dir / "multirun.yaml"
-    start = first.stat().st_mtime if first.exists() else min(j.dir.stat().st_mtime
-                                                              for j in sweep.jobs)
+    first = sweep.dir / "multirun.yaml"  # rewritten by a resumed sweep: the jobs know better
+    starts = [j.info["started"] for j in sweep.jobs if "started" in j.info]
+    start = min(starts + [first.stat().st_mtime if first.exists() else
+                          min(j.dir.stat().st_mtime for j in sweep.jobs)])
     ends = [(j.dir / n).stat().st_mtime for j in sweep.jobs for n in ("done.json", "failed.json")
             if (j.dir / n).exists()]
     end = max(ends) if ends else start

@@ -129,10 +129,19 @@ class StudyDriver:
 
         if self.storage and self.storage.startswith("sqlite:///"):
             Path(self.storage[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
-        return optuna.create_study(study_name=self.study_name, storage=self.storage,
-                                   sampler=_instantiate(self.sampler_cfg),
-                                   pruner=_instantiate(self.pruner_cfg),
-                                   direction=self.direction, load_if_exists=True)
+        study = optuna.create_study(study_name=self.study_name, storage=self.storage,
+                                    sampler=_instantiate(self.sampler_cfg),
+                                    pruner=_instantiate(self.pruner_cfg),
+                                    direction=self.direction, load_if_exists=True)
+        n = len(study.trials)
+        seed = (self.sampler_cfg or {}).get("seed") if isinstance(
+            self.sampler_cfg, (dict, DictConfig)) else None
+        if n and seed is not None:
+            # a resumed study with the same seed would replay the first run's random draws
+            from hydra.utils import instantiate
+
+            study.sampler = instantiate(self.sampler_cfg, seed=int(seed) + n)
+        return study
 
     def run(self, arguments: Sequence[str], launch, sweep_dir: Path) -> Any:
         """``launch(list_of_override_lists, first_job_idx)`` -> JobReturns, in order."""

@@ -45,3 +45,23 @@ def test_bad_study_options_are_rejected():
         StudyDriver("s", None, "lower", "val/loss", 3, 1, None, None, {}, None, "val/loss")
     with pytest.raises(SweepConfigError, match="n_trials"):
         StudyDriver("s", None, "minimize", "val/loss", 0, 1, None, None, {}, None, "val/loss")
+
+
+def test_a_resumed_study_does_not_replay_the_first_runs_random_draws(tmp_path):
+    """Same seed, same storage: without reseeding, trial 1 of the resumed run would repeat
+    trial 0's parameters (TPE's start-up draws come from the seeded generator)."""
+    from omegaconf import OmegaConf
+
+    space = search_space({"x": "interval(0.0, 1.0)"})
+    sampler = OmegaConf.create({"_target_": "optuna.samplers.TPESampler", "seed": 0})
+
+    def driver() -> StudyDriver:
+        return StudyDriver("s", f"sqlite:///{tmp_path / 'db.sqlite'}", "minimize", "v", 2, 1,
+                           sampler, None, {}, None, "v")
+
+    first = driver().open_study()
+    t0 = first.ask(space)
+    first.tell(t0, 1.0)
+    resumed = driver().open_study()
+    t1 = resumed.ask(space)
+    assert t1.params["x"] != t0.params["x"]

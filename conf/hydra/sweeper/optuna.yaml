@@ -2,6 +2,7 @@
 # Pick a search with hparams_search=<name> (sweeps/hparams_search/); every field can be overridden,
 # e.g. hydra.sweeper.n_trials=50 hydra.sweeper.storage=postgresql://user:pw@host/db
 _target_: hydra_plugins.nmb_sweeps.optuna_sweeper.OptunaSweeper
+_recursive_: false         # sampler/pruner stay configs: a resumed study reseeds its sampler
 study_name: nmb
 storage: sqlite:///${hydra.sweep.dir}/optuna.db  # many machines: a PostgreSQL URL
 direction: minimize        # minimize | maximize
