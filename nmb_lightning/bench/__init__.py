@@ -68,3 +68,18 @@ def time_result(bench: str, name: str, seconds: list[float], scale: float = 1.0,
     vals = [s * scale for s in seconds]
     return Result(bench, name, statistics.median(vals), min(vals), max(vals), unit, False,
                   note=note)
+
+
+def in_fresh_process(target, *args, timeout: float = 900):
+    """Run ``target(*args, queue)`` in a spawned process and return what it puts on the queue:
+    that process's peak RSS is the measurement's own."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=target, args=(*args, q))
+    p.start()
+    try:
+        return q.get(timeout=timeout)
+    finally:
+        p.join(timeout=60)

@@ -9,7 +9,7 @@ import statistics
 
 import numpy as np
 
-from . import Result, register, time_result
+from . import Result, in_fresh_process, register, time_result
 
 FRAMES_EACH, OVERLAP = 71, 30  # 71 + 71 - 30 = 112 output frames
 
@@ -150,14 +150,4 @@ def _blend_once(threads: int, out) -> None:
 
 
 def _peak_rss_gb(threads: int) -> float:
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")  # its peak RSS is the blend's own
-    q = ctx.Queue()
-    p = ctx.Process(target=_blend_once, args=(threads, q))
-    p.start()
-    try:
-        rss = q.get(timeout=900)
-    finally:
-        p.join(timeout=60)
-    return float(rss)
+    return float(in_fresh_process(_blend_once, threads))

@@ -185,13 +185,11 @@ def _train_growth() -> list[Result]:
              for j in JOINTS]
     at_48 = [statistics.median(_train_step_seconds(net, _batch(48, f, TRAIN_BATCH), 1))
              for f in FRAMES]
-    return [
-        Result("growth", "train_joints_at_40f", _fit(JOINTS, at_40), _fit(JOINTS, at_40),
-               _fit(JOINTS, at_40), "exponent", False,
-               note=f"train step s (batch {TRAIN_BATCH}) at J=" + ", ".join(
-                   f"{j}: {t:.3f}" for j, t in zip(JOINTS, at_40, strict=True))),
-        Result("growth", "train_frames_at_48j", _fit(FRAMES, at_48), _fit(FRAMES, at_48),
-               _fit(FRAMES, at_48), "exponent", False,
-               note=f"train step s (batch {TRAIN_BATCH}) at T=" + ", ".join(
-                   f"{f}: {t:.3f}" for f, t in zip(FRAMES, at_48, strict=True))),
-    ]
+    rows = []
+    for name, xs, ts, axis in (("train_joints_at_40f", JOINTS, at_40, "J"),
+                               ("train_frames_at_48j", FRAMES, at_48, "T")):
+        slope = _fit(xs, ts)
+        rows.append(Result("growth", name, slope, slope, slope, "exponent", False,
+                           note=f"train step s (batch {TRAIN_BATCH}) at {axis}=" + ", ".join(
+                               f"{x}: {t:.3f}" for x, t in zip(xs, ts, strict=True))))
+    return rows

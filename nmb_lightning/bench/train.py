@@ -5,13 +5,12 @@ threads by default (``NMB_BENCH_TRAIN_THREADS``): the targets are for this 2-cor
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import resource
 import statistics
 import tempfile
 from pathlib import Path
 
-from . import Result, register
+from . import Result, in_fresh_process, register
 from .motion import shared_data_dir
 
 JMAX = 143
@@ -87,13 +86,7 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
 
 def _run(cache_dir: Path, padded: bool, repeats: int
          ) -> tuple[list[float], float, float, float, float]:
-    ctx = mp.get_context("spawn")  # a fresh process: its peak RSS is this measurement's own
-    q = ctx.Queue()
-    p = ctx.Process(target=_measure, args=(str(cache_dir), padded, repeats, q))
-    p.start()
-    res = q.get()
-    p.join()
-    return res
+    return in_fresh_process(_measure, str(cache_dir), padded, repeats)
 
 
 @register("train")

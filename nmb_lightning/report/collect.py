@@ -31,6 +31,7 @@ class Job:
     error: str | None = None
     config: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)   # job.json: started, seconds, git, host
+    _curves: dict | None = field(default=None, repr=False)
 
     @property
     def checkpoint(self) -> Path | None:
@@ -42,15 +43,20 @@ class Job:
 
     def curve(self, key: str = "val/loss") -> list[tuple[int, float]]:
         """(step, value) of a logged metric from the CSV logger."""
-        path = self.dir / "csv" / "metrics.csv"
-        if not path.exists():
-            return []
-        points = []
-        with path.open(newline="") as f:
-            for row in csv.DictReader(f):
-                if row.get(key) not in (None, ""):
-                    points.append((int(row["step"]), float(row[key])))
-        return points
+        return self._logged().get(key, [])
+
+    def _logged(self) -> dict[str, list[tuple[int, float]]]:
+        if self._curves is None:  # read once: every plot asks for several keys
+            self._curves = {}
+            path = self.dir / "csv" / "metrics.csv"
+            if path.exists():
+                with path.open(newline="") as f:
+                    for row in csv.DictReader(f):
+                        for k, v in row.items():
+                            if k not in ("step", "epoch") and v not in (None, ""):
+                                self._curves.setdefault(k, []).append((int(row["step"]),
+                                                                       float(v)))
+        return self._curves
 
 
 @dataclass

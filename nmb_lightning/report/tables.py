@@ -79,33 +79,30 @@ def _aggregate(values: list[float], spreads: list[float | None]) -> Cell:
     return Cell(float(v[0]), spreads[0], 1)
 
 
+def _results(job: Job) -> dict[tuple[str, str], dict]:
+    """(setting, method) -> metrics of a job's evaluation record."""
+    return {(r["setting"], r["method"]): r["metrics"]
+            for r in (job.record or {}).get("results", [])}
+
+
 def eval_tables(groups: list[Group]) -> list[Table]:
     """One table per (setting, method) in the evaluation records, one row per group."""
-    combos: list[tuple[str, str]] = []
-    for g in groups:
-        for j in g.done:
-            for r in (j.record or {}).get("results", []):
-                if (r["setting"], r["method"]) not in combos:
-                    combos.append((r["setting"], r["method"]))
+    results = {id(j): _results(j) for g in groups for j in g.done}
+    combos = list(dict.fromkeys(c for r in results.values() for c in r))
+    reps = max(len(g.done) for g in groups)
+    err_kind = ("± std over replicates" if reps >= 2 else
+                "± over pairs as the paper: SE for FID, std for the others")
     tables = []
-    for setting, method in combos:
-        t = Table(setting, method)
-        reps = max(len(g.done) for g in groups)
-        t.err_kind = ("± std over replicates" if reps >= 2 else
-                      "± over pairs as the paper: SE for FID, std for the others")
+    for combo in combos:
+        t = Table(*combo, err_kind=err_kind)
         for g in groups:
             cells: dict[str, Cell] = {}
             for name, _, _ in EVAL_METRICS:
-                vals, spreads = [], []
-                for j in g.done:
-                    for r in (j.record or {}).get("results", []):
-                        same = (r["setting"], r["method"]) == (setting, method)
-                        if same and name in r["metrics"]:
-                            m = r["metrics"][name]
-                            vals.append(m["mean"])
-                            spreads.append(m.get("se") if name == "fid" else m.get("std"))
-                if vals:
-                    cells[name] = _aggregate(vals, spreads)
+                ms = [results[id(j)][combo][name] for j in g.done
+                      if name in results[id(j)].get(combo, {})]
+                if ms:
+                    cells[name] = _aggregate([m["mean"] for m in ms],
+                                             [m.get("se" if name == "fid" else "std") for m in ms])
             loss = [j.flat["val/loss"] for j in g.done if "val/loss" in j.flat]
             if loss:
                 cells["val/loss"] = _aggregate(loss, [None])

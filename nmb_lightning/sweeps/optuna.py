@@ -167,6 +167,7 @@ class StudyDriver:
         job_idx = 1 + max((int(p.name) for p in Path(sweep_dir).iterdir() if p.name.isdigit()),
                           default=-1)
         while True:
+            write_results(study, Path(sweep_dir), self)  # progress on disk after every batch
             finished = len(study.get_trials(deepcopy=False, states=counted))
             todo = self.n_trials - finished
             if todo <= 0:
@@ -189,8 +190,6 @@ class StudyDriver:
                           f"the job's metrics ({', '.join(sorted(value)) or 'none'})")
                 else:
                     study.tell(trial, float(value[self.objective]))
-            write_results(study, Path(sweep_dir), self)  # after every batch: progress on disk
-        write_results(study, Path(sweep_dir), self)
         return study
 
 
