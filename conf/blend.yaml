@@ -18,6 +18,7 @@ mode: auto               # auto (in_skel when one skeleton, else cross) | in_ske
 sampler: null            # null: ddim for blends, ddpm for retargeting | ddim | ddpm
 inversion: true          # DDIM-invert the inputs for the starting noise (spec E.2, E.5)
 steps: 100               # diffusion steps; fewer = respaced DDIM (faster, see README)
+spacing: ddim            # respacing of fewer steps: ddim (every k-th step, the reference) | even
 seed: 0
 repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition
 reconstruction: hybrid   # hybrid | positions_ik | rotations (see README for their errors)

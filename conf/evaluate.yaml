@@ -17,6 +17,7 @@ pairs:
   seed: 42
   limit: null            # at most this many pairs per setting (quick runs)
 steps: 100
+spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even
 overlap: 30
 schedule:                # +schedule=linear|ease|ease2|constant
   kind: ease

@@ -12,7 +12,7 @@ from .cli import CONFIG_DIR, run_user_task
 
 
 def blend(cfg: DictConfig) -> dict:
-    from .blending import Schedule, blend_clips, load_checkpoint, summary_lines
+    from .blending import Schedule, blend_clips, load_checkpoint, make_engine, summary_lines
 
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
@@ -23,7 +23,8 @@ def blend(cfg: DictConfig) -> dict:
                       repetitions=int(cfg.repetitions), reconstruction=cfg.reconstruction,
                       refine_steps=int(cfg.refine_steps), space=cfg.space, face_joints=faces,
                       gif=bool(cfg.gif), mp4=bool(cfg.mp4), device=cfg.device,
-                      ref_range=_range(cfg.ref_range), tgt_range=_range(cfg.tgt_range))
+                      ref_range=_range(cfg.ref_range), tgt_range=_range(cfg.tgt_range),
+                      engine=make_engine(model, cfg.device, cfg.get("spacing", "ddim")))
     print("\n".join(summary_lines(out)))
     return out.timings
 

@@ -40,13 +40,15 @@ def evaluate(cfg: DictConfig) -> dict:
     cache = open_model_cache(Path(cfg.cache_dir) if cfg.cache_dir else model.cache_dir)
     anytop = None
     if cfg.anytop_ckpt:
-        anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device)
+        anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device,
+                             cfg.get("spacing", "ddim"))
     ecfg = EvalConfig(steps=int(cfg.steps), overlap=int(cfg.overlap),
                       schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
                       repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
                       seed=int(cfg.seed), reconstruction=cfg.reconstruction,
                       metric_source=cfg.metric_source)
-    ev = Evaluator(make_engine(model, cfg.device), cache, ecfg, anytop)
+    ev = Evaluator(make_engine(model, cfg.device, cfg.get("spacing", "ddim")), cache, ecfg,
+                   anytop)
     out = Path(cfg.out_dir)
     p = cfg.pairs
     lists = {}

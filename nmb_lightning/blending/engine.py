@@ -16,7 +16,6 @@ from ..data.collate import MotionBatch, collate_motion
 from ..data.stats import denormalize
 from ..diffusion import NoiseSchedule
 from ..diffusion.samplers import ddim_invert_step, ddim_step, ddpm_step
-from ..lit.module import batch_condition
 from ..model import MotionAutoencoder
 from .noise import slerp
 from .schedules import Schedule
@@ -61,11 +60,12 @@ class BlendEngine:
 
     def __init__(self, net: MotionAutoencoder, *, diffusion_steps: int = 100,
                  temporal_window: int = 31, tpose_row: str = "self", max_joints: int = 143,
-                 device: str | torch.device = "cpu"):
+                 device: str | torch.device = "cpu", spacing: str = "ddim"):
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
         self.full = NoiseSchedule.cosine(diffusion_steps)
+        self.spacing = spacing  # how fewer steps are chosen (NoiseSchedule.respaced)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
@@ -80,19 +80,24 @@ class BlendEngine:
         return _to(b, self.device)
 
     def schedule(self, steps: int) -> NoiseSchedule:
-        return self.full if steps == self.full.num_steps else self.full.respaced(steps)
+        if steps == self.full.num_steps:
+            return self.full
+        try:
+            return self.full.respaced(steps, self.spacing)
+        except ValueError as exc:
+            raise BlendError(str(exc)) from None
 
     @torch.no_grad()
     def encode(self, batch: MotionBatch) -> torch.Tensor | None:
         """Semantic codes (B, T+1, d), slot 0 the rest pose; clip-local positions (spec E.4).
         None for an unconditioned model."""
-        return self.net.encode(batch.motion, batch_condition(batch))
+        return self.net.encode(batch.motion, batch.condition())
 
     @torch.no_grad()
     def invert(self, batch: MotionBatch, z: torch.Tensor | None,
                sched: NoiseSchedule) -> torch.Tensor:
         """DDIM inversion of each clip on its own skeleton with its own code (spec E.2)."""
-        cond = batch_condition(batch)
+        cond = batch.condition()
         x = batch.motion
         for i in range(sched.num_steps):
             t = torch.full((len(x),), int(sched.timesteps[i]), dtype=torch.long,
@@ -104,7 +109,7 @@ class BlendEngine:
     def sample(self, batch: MotionBatch, z: torch.Tensor | None, x_T: torch.Tensor,
                sched: NoiseSchedule, sampler: str,
                generator: torch.Generator | None = None) -> torch.Tensor:
-        cond = batch_condition(batch)
+        cond = batch.condition()
         x = x_T
         for i in reversed(range(sched.num_steps)):
             t = torch.full((len(x),), int(sched.timesteps[i]), dtype=torch.long,

@@ -41,12 +41,12 @@ class BlendOutputs:
                             positions_from_features(self.ref.features)[:s])
 
 
-def make_engine(model: LoadedModel, device: str = "cpu") -> BlendEngine:
+def make_engine(model: LoadedModel, device: str = "cpu", spacing: str = "ddim") -> BlendEngine:
     c = model.config
     return BlendEngine(model.net, diffusion_steps=int(c.get("diffusion_steps", 100)),
                        temporal_window=int(c.get("temporal_window", 31)),
                        tpose_row=c.get("tpose_row", "self"), max_joints=model.max_joints,
-                       device=device)
+                       device=device, spacing=spacing)
 
 
 def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_dir: str | Path,

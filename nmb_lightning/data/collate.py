@@ -39,6 +39,12 @@ class MotionBatch:
     def __len__(self) -> int:
         return self.motion.shape[0]
 
+    def condition(self) -> dict:
+        """The skeleton conditions the networks read (``cond`` of the model's forward)."""
+        return {"rest": self.rest, "names": self.names, "relations": self.relations,
+                "distances": self.distances, "joint_mask": self.joint_mask,
+                "temporal_mask": self.temporal_mask, "crop_start": self.crop_start}
+
     @property
     def spatial_mask(self) -> torch.Tensor:
         """(B, J, J) bool: both joints real."""

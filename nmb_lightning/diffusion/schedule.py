@@ -18,6 +18,18 @@ def cosine_betas(steps: int = 100, s: float = 0.008, max_beta: float = 0.999) ->
                      for i in range(steps)], dtype=np.float64)
 
 
+def ddim_spacing(total: int, steps: int) -> np.ndarray:
+    """``range(0, total, k)`` for the stride k that yields exactly ``steps`` indices."""
+    if steps == total:
+        return np.arange(total)
+    counts = {len(range(0, total, k)): k for k in range(total - 1, 0, -1)}
+    if steps not in counts:
+        valid = ", ".join(str(n) for n in sorted(counts))
+        raise ValueError(f"steps={steps}: no stride of {total} gives exactly {steps} steps "
+                         f"(DDIM spacing allows {valid}); use spacing=even for any count")
+    return np.arange(0, total, counts[steps])
+
+
 @dataclass(frozen=True, eq=False)
 class NoiseSchedule:
     """ᾱ and the DDPM posterior for a (possibly respaced) chain of timesteps.
@@ -52,12 +64,22 @@ class NoiseSchedule:
         var = self.betas * (1.0 - a_prev) / (1.0 - a)
         return np.append(var[1], var[1:]) if len(var) > 1 else var
 
-    def respaced(self, steps: int) -> NoiseSchedule:
-        """A chain of ``steps`` evenly spaced timesteps (including 0 and T-1) with betas
-        recomputed so ᾱ at each kept step is unchanged."""
+    def respaced(self, steps: int, spacing: str = "ddim") -> NoiseSchedule:
+        """A chain of ``steps`` of the original timesteps, betas recomputed so ᾱ at each kept
+        step is unchanged.
+
+        ``spacing``: ``ddim`` (the reference's "ddimN": every k-th step from 0, k the stride
+        that gives exactly N steps; 20 of 100 keeps 0, 5, …, 95) or ``even`` (rounded
+        ``linspace(0, T-1, N)``, the reference's section spacing, which includes T-1).
+        """
         if not 1 <= steps <= self.num_steps:
             raise ValueError(f"respaced steps must be in [1, {self.num_steps}], got {steps}")
-        keep = np.unique(np.round(np.linspace(0, self.num_steps - 1, steps)).astype(int))
+        if spacing == "ddim":
+            keep = ddim_spacing(self.num_steps, steps)
+        elif spacing == "even":
+            keep = np.unique(np.round(np.linspace(0, self.num_steps - 1, steps)).astype(int))
+        else:
+            raise ValueError(f"spacing must be 'ddim' or 'even', got {spacing!r}")
         a = self.alphas_cumprod[keep]
         betas = 1.0 - a / np.append(1.0, a[:-1])
         return NoiseSchedule(betas, self.timesteps[keep])

@@ -37,9 +37,7 @@ def _set_rng_states(states: dict) -> None:
 
 def batch_condition(batch: MotionBatch) -> dict:
     """The skeleton conditions the networks read, from a batch."""
-    return {"rest": batch.rest, "names": batch.names, "relations": batch.relations,
-            "distances": batch.distances, "joint_mask": batch.joint_mask,
-            "temporal_mask": batch.temporal_mask, "crop_start": batch.crop_start}
+    return batch.condition()
 
 
 class NMBLitModule(L.LightningModule):

@@ -81,7 +81,7 @@ class SpatialAttention(nn.Module):
     """
 
     def __init__(self, d: int, heads: int, dropout: float = 0.1, bias_form: str = "key_i",
-                 tables: RelationTables | None = None):
+                 tables: RelationTables | None = None, n_codes: int = 6):
         super().__init__()
         if bias_form not in ("key_i", "standard"):
             raise ValueError(f"bias_form must be 'key_i' or 'standard', got {bias_form!r}")
@@ -90,7 +90,8 @@ class SpatialAttention(nn.Module):
         self.out = nn.Linear(d, d)
         self.drop = FastDropout(dropout)
         self.p = dropout
-        self.tables = tables if tables is not None else RelationTables(d, heads)
+        self.tables = tables if tables is not None else RelationTables(d, heads, n_codes,
+                                                                           n_codes)
 
     def forward(self, h: torch.Tensor, distances: torch.Tensor, relations: torch.Tensor,
                 joint_mask: torch.Tensor) -> torch.Tensor:

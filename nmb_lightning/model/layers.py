@@ -36,12 +36,13 @@ class STTLayer(nn.Module):
 
     def __init__(self, d: int = 128, heads: int = 4, ffn: int = 1024, dropout: float = 0.1,
                  timestep: bool = False, modulation: str | None = None,
-                 bias_form: str = "key_i", tables: RelationTables | None = None):
+                 bias_form: str = "key_i", tables: RelationTables | None = None,
+                 n_codes: int = 6):
         super().__init__()
         if modulation not in (None, "inside", "after"):
             raise ValueError(f"modulation must be None, 'inside' or 'after', got {modulation!r}")
         self.time = nn.Linear(d, d) if timestep else None
-        self.spatial = SpatialAttention(d, heads, dropout, bias_form, tables)
+        self.spatial = SpatialAttention(d, heads, dropout, bias_form, tables, n_codes)
         self.temporal = TemporalAttention(d, heads, dropout)
         self.norm_s, self.norm_t, self.norm_f = nn.LayerNorm(d), nn.LayerNorm(d), nn.LayerNorm(d)
         self.placement = modulation

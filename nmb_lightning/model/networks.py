@@ -40,38 +40,99 @@ def run_layer(layer: nn.Module, checkpoint: bool, *args) -> torch.Tensor:
     return layer(*args)
 
 
-def _layers(n: int, shared_tables: bool, d: int, heads: int, **kw) -> nn.ModuleList:
-    tables = RelationTables(d, heads) if shared_tables else None
-    return nn.ModuleList(STTLayer(d, heads, tables=tables, **kw) for _ in range(n))
+def _layers(n: int, shared_tables: bool, d: int, heads: int, n_codes: int = 6,
+            **kw) -> nn.ModuleList:
+    tables = RelationTables(d, heads, n_codes, n_codes) if shared_tables else None
+    return nn.ModuleList(STTLayer(d, heads, tables=tables, n_codes=n_codes, **kw)
+                         for _ in range(n))
+
+
+POOLS = ("mean", "virtual")
+ENCODER_POSITIONS = ("crop", "local")
+# Relation codes of the virtual-joint encoder (spec B.2/B.3): one code past the skeleton's
+# for real↔virtual pairs, the next for virtual↔virtual, in both the distance and relation maps.
+REAL_VIRTUAL, VIRTUAL_VIRTUAL = 6, 7
+
+
+def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tuple:
+    """Append learned tokens (V, d) as extra joints of every frame, with their masks and codes.
+
+    As the released code does, the joints' own diagonal codes become 0 (so an end effector's
+    relation code 5 is not seen by this encoder) and pairs involving padding get code 0.
+    """
+    b, n_t, j, d = h.shape
+    v = tokens.shape[0]
+    h = torch.cat([h, tokens.to(h.dtype)[None, None].expand(b, n_t, v, d)], dim=2)
+    mask = torch.cat([cond["joint_mask"], cond["joint_mask"].new_ones(b, v)], dim=1)
+    pair_ok = mask[:, :, None] & mask[:, None, :]
+    eye = torch.eye(j + v, dtype=torch.bool, device=h.device)
+
+    def extend(codes: torch.Tensor) -> torch.Tensor:
+        out = codes.new_full((b, j + v, j + v), VIRTUAL_VIRTUAL)
+        out[:, :j, :j] = codes
+        out[:, :j, j:] = REAL_VIRTUAL
+        out[:, j:, :j] = REAL_VIRTUAL
+        return out.masked_fill(eye | ~pair_ok, 0)
+
+    cond = {**cond, "joint_mask": mask, "distances": extend(cond["distances"]),
+            "relations": extend(cond["relations"])}
+    return h, cond
 
 
 class SemanticEncoder(nn.Module):
-    """Enrichment + L STT layers + masked mean over real joints + projection head: one d-dim
-    code per frame, the rest-pose token included (B, T+1, d)."""
+    """Enrichment + L STT layers + pooling over joints + projection head: one d-dim code per
+    frame, the rest-pose token included (B, T+1, d).
+
+    ``pool``: ``mean`` (the paper's model: masked mean over real joints) or ``virtual`` (the
+    released code's default: ``virtual_joints`` learned tokens join spatial attention and the
+    head reads their concatenation). ``positions``: ``crop`` (as the reference: the clip's
+    crop offset, as in the decoder) or ``local`` (frames 1..T whatever the crop).
+    """
 
     def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
                  ffn: int = 1024, dropout: float = 0.1, head_depth: int = 2,
                  slots: list[int] | None = None, bias_form: str = "key_i",
-                 shared_tables: bool = False, checkpointing: bool = False):
+                 shared_tables: bool = False, checkpointing: bool = False,
+                 pool: str = "mean", virtual_joints: int = 5, positions: str = "crop"):
         super().__init__()
-        self.checkpointing = checkpointing
+        if pool not in POOLS:
+            raise ValueError(f"pool must be one of {', '.join(POOLS)}, got {pool!r}")
+        if positions not in ENCODER_POSITIONS:
+            raise ValueError(f"encoder positions must be one of {', '.join(ENCODER_POSITIONS)}, "
+                             f"got {positions!r}")
+        if pool == "virtual" and virtual_joints < 1:
+            raise ValueError(f"pool=virtual needs virtual_joints >= 1, got {virtual_joints}")
+        self.checkpointing, self.positions = checkpointing, positions
         self.embed = EnrichmentBlock(d, name_dim, slots=slots)
+        self.virtual = None
+        if pool == "virtual":
+            self.virtual = nn.Parameter(torch.empty(virtual_joints, d))
+            with torch.no_grad():  # orthogonal × 0.02, as released: diverse tokens at the start
+                nn.init.orthogonal_(self.virtual).mul_(0.02)
         self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
-                              bias_form=bias_form)
+                              bias_form=bias_form, n_codes=8 if self.virtual is not None else 6)
+        in_d = d * (virtual_joints if self.virtual is not None else 1)
+        dims = [in_d] + [(in_d + d) // 2] * (head_depth - 1) + [d]
         head: list[nn.Module] = []
         for k in range(head_depth):
-            head.append(nn.Linear(d, d))
+            head.append(nn.Linear(dims[k], dims[k + 1]))
             if k < head_depth - 1:
                 head += [nn.GELU(), FastDropout(dropout)]
         self.head = nn.Sequential(*head)
 
     def forward(self, x0: torch.Tensor, cond: dict) -> torch.Tensor:
-        # Codes use clip-local positions: the encoder sees each clip from its own frame 1.
-        h = self.embed(x0, cond["rest"], cond["names"], torch.zeros_like(cond["crop_start"]))
+        crop = cond["crop_start"] if self.positions == "crop" else torch.zeros_like(
+            cond["crop_start"])
+        h = self.embed(x0, cond["rest"], cond["names"], crop)
+        if self.virtual is not None:
+            h, cond = with_virtual_joints(h, self.virtual, cond)
         for layer in self.layers:
             h = run_layer(layer, self.checkpointing, h, cond)
-        w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
-        pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
+        if self.virtual is not None:
+            pooled = h[:, :, -self.virtual.shape[0]:].flatten(2)
+        else:
+            w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
+            pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
         return self.head(pooled)
 
 
@@ -128,13 +189,15 @@ def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4,
                 ffn: int = 1024, dropout: float = 0.1, modulation: str = "inside",
                 head_depth: int = 2, ablation: str = "none", ablation_target: str = "encoder",
                 bias_form: str = "key_i", shared_tables: bool | None = None,
-                checkpointing: bool = False) -> MotionAutoencoder:
+                checkpointing: bool = False, pool: str = "mean", virtual_joints: int = 5,
+                encoder_positions: str = "crop") -> MotionAutoencoder:
     """The model from plain config values (Hydra calls this).
 
     kind: ``nmb`` or ``anytop``. ablation: ``none``/``wo_rot``/``wo_vel`` removes feature slots
     from the encoder's input (``ablation_target="both"``: from the decoder's input too).
     shared_tables: relation tables shared by all layers (AnyTop) or per layer (NMB, default).
     checkpointing: recompute each layer's activations in the backward pass (memory for time).
+    pool / virtual_joints / encoder_positions: see :class:`SemanticEncoder`.
     """
     if kind not in ("nmb", "anytop"):
         raise ValueError(f"unknown model kind {kind!r} (choose nmb or anytop)")
@@ -150,4 +213,5 @@ def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4,
                                                    **common))
     return MotionAutoencoder(
         StochasticDecoder(name_dim, modulation=modulation, slots=dec_slots, **common),
-        SemanticEncoder(name_dim, head_depth=head_depth, slots=slots, **common))
+        SemanticEncoder(name_dim, head_depth=head_depth, slots=slots, pool=pool,
+                        virtual_joints=virtual_joints, positions=encoder_positions, **common))

@@ -33,9 +33,15 @@ def test_cosine_schedule_values():
     assert s.num_steps == 100
     assert s.betas[0] == pytest.approx(6.3e-4, rel=0.01) and s.betas[-1] == 0.999
     assert s.alphas_cumprod[-1] == pytest.approx(2.4e-7, rel=0.02)
-    r = s.respaced(20)
+    r = s.respaced(20, "even")
     assert r.num_steps == 20 and r.timesteps[0] == 0 and r.timesteps[-1] == 99
     np.testing.assert_allclose(r.alphas_cumprod, s.alphas_cumprod[r.timesteps])
+    d = s.respaced(20)  # the reference's DDIM stride is the default
+    assert list(d.timesteps) == list(range(0, 100, 5))
+    np.testing.assert_allclose(d.alphas_cumprod, s.alphas_cumprod[d.timesteps])
+    with pytest.raises(ValueError, match="spacing=even"):
+        s.respaced(30)
+    assert s.respaced(30, "even").num_steps == 30
 
 
 def test_golden_loops(x):
@@ -44,7 +50,7 @@ def test_golden_loops(x):
     assert ddim_invert_loop(dummy, x, s).sum().item() == pytest.approx(-8.940580105095913)
     ddpm = ddpm_sample_loop(dummy, x, s, torch.Generator().manual_seed(1))
     assert ddpm.sum().item() == pytest.approx(0.39514756071270307)
-    assert ddim_sample_loop(dummy, x, s.respaced(20)).sum().item() == pytest.approx(
+    assert ddim_sample_loop(dummy, x, s.respaced(20, "even")).sum().item() == pytest.approx(
         -8.240010121317413)
     stoch = ddim_sample_loop(dummy, x, s, eta=1.0, generator=torch.Generator().manual_seed(2))
     assert stoch.sum().item() == pytest.approx(4.946678040735247)

@@ -65,7 +65,8 @@ def test_semantic_code_matters(tiny):
 @pytest.mark.parametrize("options", [
     dict(kind="anytop"), dict(modulation="after"), dict(bias_form="standard"),
     dict(head_depth=0), dict(shared_tables=True), dict(ablation="wo_rot"),
-    dict(ablation="wo_vel", ablation_target="both")])
+    dict(ablation="wo_vel", ablation_target="both"), dict(pool="virtual", virtual_joints=3),
+    dict(encoder_positions="local")])
 def test_variants_run(options):
     model = build_model(16, d=32, layers=1, heads=4, ffn=64, **options).eval()
     batch = collate_motion([_item(5, 8, 2)])
@@ -73,6 +74,32 @@ def test_variants_run(options):
     z = model.encode(batch.motion, cond)
     assert (z is None) == (options.get("kind") == "anytop")
     assert model(batch.motion, torch.tensor([3]), cond, z).shape == (1, 8, 5, 13)
+
+
+def test_virtual_joint_pool_is_padding_invariant():
+    """The released default encoder: learned tokens join spatial attention; the codes of a
+    sample do not depend on the other skeletons of its batch."""
+    torch.manual_seed(0)
+    m = build_model(16, d=32, layers=2, heads=4, ffn=64, pool="virtual", virtual_joints=3).eval()
+    assert m.encoder.head[0].in_features == 96
+    assert m.encoder.layers[0].spatial.tables.rel_q.shape[0] == 8
+    a, big = _item(6, 10, 0), _item(11, 14, 1)
+    _, z_alone = _run(m, collate_motion([a]))
+    _, z_pad = _run(m, collate_motion([a, big]))
+    torch.testing.assert_close(z_pad[0, :11], z_alone[0], atol=1e-5, rtol=1e-4)
+    with pytest.raises(ValueError, match="pool must be one of"):
+        build_model(16, pool="attention")
+
+
+def test_encoder_reads_the_crop_offset_unless_local():
+    torch.manual_seed(0)
+    m = build_model(16, d=32, layers=1, ffn=64).eval()
+    batch = collate_motion([_item(5, 8, 2)])
+    cond = batch.condition()
+    shifted = {**cond, "crop_start": cond["crop_start"] + 7}
+    assert (m.encode(batch.motion, cond) - m.encode(batch.motion, shifted)).abs().max() > 1e-3
+    m.encoder.positions = "local"
+    torch.testing.assert_close(m.encode(batch.motion, cond), m.encode(batch.motion, shifted))
 
 
 def test_ablation_removes_slots_from_the_encoder_input():
