@@ -11,6 +11,9 @@ net:
   dropout: 0.1
   modulation: inside       # inside (code) | after (paper: after each layer)
   head_depth: 2            # projection head after GAP (0 = the paper's plain GAP)
+  pool: mean               # mean (paper: GAP over real joints) | virtual (released default)
+  virtual_joints: 5        # learned tokens of pool=virtual
+  encoder_positions: crop  # crop (reference: the crop offset, as the decoder) | local
   ablation: none           # none | wo_rot | wo_vel (feature slots removed from the input)
   ablation_target: encoder # encoder | both
   bias_form: key_i         # key_i (reference) | standard

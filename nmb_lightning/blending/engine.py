@@ -72,7 +72,12 @@ class BlendEngine:
 
     # --- pieces ------------------------------------------------------------------------------
     def batch(self, samples: list[dict]) -> MotionBatch:
+        width = self.net.decoder.embed.names[1].in_features
         for s in samples:
+            if s["names"].shape[-1] != width:
+                raise BlendError(f"{s.get('source', s['character'])}: joint-name embeddings of "
+                                 f"width {s['names'].shape[-1]}, but the model reads {width} "
+                                 "(use a cache built with the model's name embedder)")
             if s["motion"].shape[1] > self.max_joints:
                 raise BlendError(f"{s.get('source', s['character'])}: {s['motion'].shape[1]} "
                                  f"joints, more than the model's limit of {self.max_joints}")

@@ -43,13 +43,13 @@ def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndar
 
 
 def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None = None,
-             zoo_dir: str | Path | None = None) -> dict:
+             zoo_dir: str | Path | None = None, spacing: str = "ddim") -> dict:
     model = load_checkpoint(ckpt)
     cache = open_model_cache(model.cache_dir)
     raw = Path(zoo_dir or cache.manifest["raw_dir"])
     index = json.loads((raw / "ground_truth" / "index.json").read_text())
     tables = (str(raw / "face_joints.tsv"),)
-    engine = make_engine(model)
+    engine = make_engine(model, spacing=spacing)
     rows = []
     for entry in index["entries"][:limit]:
         t0 = time.perf_counter()
@@ -90,8 +90,8 @@ def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None
             keys = ("rr", "world", "self", "rot", "exact", "exact_rot")
             summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys}
                              for m in MODES}
-    return {"checkpoint": str(ckpt), "steps": steps, "seed": seed, "rows": rows,
-            "summary": summary}
+    return {"checkpoint": str(ckpt), "steps": steps, "spacing": spacing, "seed": seed,
+            "rows": rows, "summary": summary}
 
 
 def _row_line(r: dict) -> str:
@@ -120,7 +120,8 @@ def markdown(results: list[dict]) -> str:
            ""]
     for res in results:
         secs = [r["seconds"] for r in res["rows"]]
-        out += [f"## {res['steps']} diffusion steps", "",
+        spacing = "" if res["steps"] == 100 else f", {res.get('spacing', 'even')} spacing"
+        out += [f"## {res['steps']} diffusion steps{spacing}", "",
                 f"Checkpoint `{res['checkpoint']}`, seed {res['seed']}, {len(res['rows'])} "
                 f"ground-truth clips, median {float(np.median(secs)):.1f} s per clip "
                 "(inversion + sampling + three reconstructions, 2-core CPU).", "",
@@ -139,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
                                 description=__doc__.split("\n")[0])
     p.add_argument("ckpt", nargs="?")
     p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--spacing", choices=("ddim", "even"), default="ddim",
+                   help="which of the 100 steps a shorter chain keeps (default: the reference's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--out", type=Path, default=None)
@@ -160,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error("give a checkpoint (or --render saved results)")
 
     def task() -> int:
-        res = evaluate(a.ckpt, a.steps, a.seed, a.limit)
+        res = evaluate(a.ckpt, a.steps, a.seed, a.limit, spacing=a.spacing)
         print(table(res))
         if a.out:
             atomic_write_text(a.out, json.dumps(res, indent=1) + "\n")

@@ -119,6 +119,18 @@ def test_too_many_joints_and_ranges(tiny_model, tmp_path):
                     ref_range=[0, 10_000], **FAST)
 
 
+def test_name_embedding_width_mismatch_is_one_message(tiny_model, tmp_path):
+    """A model trained with other name embeddings (e.g. a converted reference checkpoint's
+    768-d t5-base) is refused by name, not by a matrix-shape traceback."""
+    from nmb_lightning.blending import BlendEngine, BlendError
+    from nmb_lightning.model import build_model
+
+    other = BlendEngine(build_model(768, d=16, layers=1, heads=2, ffn=32))
+    with pytest.raises(BlendError, match="embeddings of width 384, but the model reads 768"):
+        blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
+                    engine=other, **FAST)
+
+
 @requires_shared
 def test_a_file_from_a_mixed_folder_and_bad_face_joints(tiny_run, shared_data, tmp_path):
     # the humanoid folder mixes skeletons: a file unlike the folder's rest clip stands alone
