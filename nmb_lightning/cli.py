@@ -24,6 +24,7 @@ if not OmegaConf.has_resolver("basename"):
 def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     """Run ``task``; a user mistake prints one line and exits 2 (tracebacks with ``debug``
     or ``HYDRA_FULL_ERROR=1``)."""
+    from hydra.errors import InstantiationException
     from omegaconf.errors import MissingMandatoryValue
 
     from .data.cache import CacheError
@@ -34,6 +35,14 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
                    ValueError, MissingMandatoryValue)
     try:
         return task() or 0
+    except InstantiationException as exc:  # a config value the built object refuses
+        cause = exc.__cause__
+        if debug or os.environ.get("HYDRA_FULL_ERROR") == "1" or not isinstance(
+                cause, (ValueError, TypeError)):
+            raise
+        key = str(exc).rsplit("full_key:", 1)[-1].strip() if "full_key:" in str(exc) else "config"
+        print(f"error: {key}: {str(cause).splitlines()[0]}", file=sys.stderr)
+        return 2
     except user_errors as exc:
         if debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise

@@ -48,13 +48,6 @@ def train(cfg: DictConfig) -> dict[str, float]:
     if cfg.get("ckpt_path") and not Path(cfg.ckpt_path).is_file():  # before any data work
         raise FileNotFoundError(f"ckpt_path={cfg.ckpt_path}: no such checkpoint file")
     L.seed_everything(cfg.seed, workers=True)
-    datamodule = instantiate(cfg.data)
-    datamodule.prepare_data()
-    datamodule.setup("fit")
-    with open_dict(cfg):
-        cfg.model.net.name_dim = datamodule.embedding_dim  # the data decides, never hard-coded
-    module = instantiate(cfg.model)
-    module.inference_config = inference_config(cfg, datamodule)
     loggers = _instantiate_all(cfg.get("logger"))
     callbacks = _instantiate_all(cfg.get("callbacks"))
     pruning = None
@@ -63,8 +56,16 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
         pruning = job_pruning_callback(int(cfg.optuna_trial))
         callbacks.append(pruning)
+    # the Trainer first: a bad trainer.<flag> fails before any data work
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
                           plugins=[AtomicCheckpointIO()])
+    datamodule = instantiate(cfg.data)
+    datamodule.prepare_data()
+    datamodule.setup("fit")
+    with open_dict(cfg):
+        cfg.model.net.name_dim = datamodule.embedding_dim  # the data decides, never hard-coded
+    module = instantiate(cfg.model)
+    module.inference_config = inference_config(cfg, datamodule)
     out = Path(cfg.paths.output_dir)
     if trainer.is_global_zero:  # DDP ranks share the job's directory
         OmegaConf.save(cfg, out / "config.yaml", resolve=True)

@@ -24,6 +24,9 @@ class LoadedModel:
 
     @property
     def cache_dir(self) -> Path:
+        if not self.config.get("cache_dir"):
+            raise CheckpointError(f"{self.path}: the checkpoint records no dataset cache (a "
+                                  "converted reference checkpoint: convert with --cache-dir)")
         return Path(self.config["cache_dir"])
 
     @property

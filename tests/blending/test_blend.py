@@ -119,6 +119,14 @@ def test_too_many_joints_and_ranges(tiny_model, tmp_path):
                     ref_range=[0, 10_000], **FAST)
 
 
+def test_step_count_without_a_ddim_stride_names_the_way_out(tiny_model, tmp_path):
+    from nmb_lightning.blending import BlendError
+
+    with pytest.raises(BlendError, match="steps=30: no stride.*spacing=even"):
+        blend_clips(tiny_model, "Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", tmp_path,
+                    steps=30, gif=False)
+
+
 def test_name_embedding_width_mismatch_is_one_message(tiny_model, tmp_path):
     """A model trained with other name embeddings (e.g. a converted reference checkpoint's
     768-d t5-base) is refused by name, not by a matrix-shape traceback."""

@@ -117,7 +117,7 @@ def test_converter_refuses_what_it_cannot_map(golden):
 
 
 def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
-    from nmb_lightning.blending.checkpoint import load_checkpoint
+    from nmb_lightning.blending.checkpoint import CheckpointError, load_checkpoint
 
     src = tmp_path / "model000000100.pt"
     torch.save(dict(golden.state), src)
@@ -130,6 +130,8 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     for k, v in want.state_dict().items():
         assert torch.equal(loaded.net.state_dict()[k], v), k
     assert loaded.config["net"]["name_dim"] == 768
+    with pytest.raises(CheckpointError, match="records no dataset cache.*--cache-dir"):
+        _ = loaded.cache_dir
     # a file that is not a state dict: one line, exit code 2, nothing written
     bad = tmp_path / "notes.pt"
     bad.write_text("not a checkpoint")
