@@ -15,7 +15,7 @@ import torch
 from ..data.collate import MotionBatch, collate_motion
 from ..data.stats import denormalize
 from ..diffusion import NoiseSchedule
-from ..diffusion.samplers import ddim_invert_step, ddim_step, ddpm_step
+from ..diffusion.samplers import ddim_invert_loop, ddim_sample_loop, ddpm_sample_loop
 from ..model import MotionAutoencoder
 from .noise import slerp
 from .schedules import Schedule
@@ -98,34 +98,25 @@ class BlendEngine:
         None for an unconditioned model."""
         return self.net.encode(batch.motion, batch.condition())
 
+    def _denoiser(self, batch: MotionBatch, z: torch.Tensor | None):
+        """x̂0 = f(x_t, t) on this batch's skeletons with these codes, for the diffusion loops."""
+        cond = batch.condition()
+        return lambda x, t: self.net(x, t, cond, z)
+
     @torch.no_grad()
     def invert(self, batch: MotionBatch, z: torch.Tensor | None,
                sched: NoiseSchedule) -> torch.Tensor:
         """DDIM inversion of each clip on its own skeleton with its own code (spec E.2)."""
-        cond = batch.condition()
-        x = batch.motion
-        for i in range(sched.num_steps):
-            t = torch.full((len(x),), int(sched.timesteps[i]), dtype=torch.long,
-                           device=x.device)
-            x = ddim_invert_step(x, self.net(x, t, cond, z), sched, i)
-        return x
+        return ddim_invert_loop(self._denoiser(batch, z), batch.motion, sched)
 
     @torch.no_grad()
     def sample(self, batch: MotionBatch, z: torch.Tensor | None, x_T: torch.Tensor,
                sched: NoiseSchedule, sampler: str,
                generator: torch.Generator | None = None) -> torch.Tensor:
-        cond = batch.condition()
-        x = x_T
-        for i in reversed(range(sched.num_steps)):
-            t = torch.full((len(x),), int(sched.timesteps[i]), dtype=torch.long,
-                           device=x.device)
-            x0 = self.net(x, t, cond, z)
-            if sampler == "ddim":
-                x = ddim_step(x, x0, sched, i)
-            else:
-                noise = torch.randn(x.shape, generator=generator, dtype=x.dtype).to(x.device)
-                x = ddpm_step(x, x0, sched, i, noise)
-        return x
+        model = self._denoiser(batch, z)
+        if sampler == "ddim":
+            return ddim_sample_loop(model, x_T, sched)
+        return ddpm_sample_loop(model, x_T, sched, generator)
 
     # --- the whole blend ---------------------------------------------------------------------
     def blend(self, ref: Subject, tgt: Subject, *, overlap: int = 30,

@@ -61,13 +61,19 @@ def _t(sched: NoiseSchedule, i: int, x: torch.Tensor) -> torch.Tensor:
     return torch.full((x.shape[0],), int(sched.timesteps[i]), dtype=torch.long, device=x.device)
 
 
+def _randn(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+    """Noise like ``x`` from ``generator`` on the generator's own device (a CPU generator gives
+    the same draws whichever device the model runs on)."""
+    dev = generator.device if generator is not None else x.device
+    return torch.randn(x.shape, generator=generator, device=dev, dtype=x.dtype).to(x.device)
+
+
 def ddim_sample_loop(model: Model, x_T: torch.Tensor, sched: NoiseSchedule, eta: float = 0.0,
                      generator: torch.Generator | None = None) -> torch.Tensor:
     x = x_T
     for i in reversed(range(sched.num_steps)):
         x0_hat = model(x, _t(sched, i, x))
-        noise = (torch.randn(x.shape, generator=generator, device=x.device, dtype=x.dtype)
-                 if eta > 0 else None)
+        noise = _randn(x, generator) if eta > 0 else None
         x = ddim_step(x, x0_hat, sched, i, eta, noise)
     return x
 
@@ -83,7 +89,7 @@ def ddpm_sample_loop(model: Model, x_T: torch.Tensor, sched: NoiseSchedule,
                      generator: torch.Generator | None = None) -> torch.Tensor:
     x = x_T
     for i in reversed(range(sched.num_steps)):
-        noise = torch.randn(x.shape, generator=generator, device=x.device, dtype=x.dtype)
+        noise = _randn(x, generator)
         x = ddpm_step(x, model(x, _t(sched, i, x)), sched, i, noise)
     return x
 
