@@ -121,10 +121,11 @@ def markdown(results: list[dict]) -> str:
     for res in results:
         secs = [r["seconds"] for r in res["rows"]]
         spacing = "" if res["steps"] == 100 else f", {res.get('spacing', 'even')} spacing"
+        made = (f" Code {res['git']}; command `{res['command']}`." if res.get("git") else "")
         out += [f"## {res['steps']} diffusion steps{spacing}", "",
                 f"Checkpoint `{res['checkpoint']}`, seed {res['seed']}, {len(res['rows'])} "
                 f"ground-truth clips, median {float(np.median(secs)):.1f} s per clip "
-                "(inversion + sampling + three reconstructions, 2-core CPU).", "",
+                f"(inversion + sampling + three reconstructions, 2-core CPU).{made}", "",
                 table(res), "", "| clip | joints | frames | positions_ik rr | rotations rr | "
                 "hybrid rr | hybrid rotation (deg) |", "|---|---|---|---|---|---|---|"]
         for r in res["rows"]:
@@ -163,7 +164,11 @@ def main(argv: list[str] | None = None) -> int:
         p.error("give a checkpoint (or --render saved results)")
 
     def task() -> int:
+        from ..sweeps.jobs import code_version
+
         res = evaluate(a.ckpt, a.steps, a.seed, a.limit, spacing=a.spacing)
+        res.update(git=code_version(), command=" ".join(["python -m nmb_lightning.blending."
+                                                         "groundtruth", *(argv or sys.argv[1:])]))
         print(table(res))
         if a.out:
             atomic_write_text(a.out, json.dumps(res, indent=1) + "\n")

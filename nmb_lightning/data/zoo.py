@@ -15,21 +15,25 @@ def zoo_raw_dir(data_dir: Path, seed: int = 0) -> Path:
 
 
 def ensure_zoo(data_dir: Path, seed: int = 0) -> Path:
-    """The zoo's raw BVH folder, generated on first use.
+    """The zoo's raw BVH folder, generated on first use (and again when the generator's
+    version moved on; the cache then sees new inputs and re-preprocesses them).
 
     It is generated into a temporary sibling and renamed into place, so an interrupted
     generation never leaves a partial zoo that looks complete.
     """
-    from ..motion.synthetic import generate_zoo
+    from ..motion.synthetic import VERSION, generate_zoo
 
     target = zoo_raw_dir(data_dir, seed)
     marker = target / ZOO_MARKER
     if marker.exists():
         try:
-            json.loads(marker.read_text())
-            return target
+            if json.loads(marker.read_text()).get("version") == VERSION:
+                return target
+            print(f"{target}: made by zoo generator v"
+                  f"{json.loads(marker.read_text()).get('version')}, regenerating with v{VERSION}")
         except ValueError:
-            shutil.rmtree(target)
+            pass
+        shutil.rmtree(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:

@@ -19,6 +19,10 @@ ABLATION_SLOTS = {
     "none": list(range(13)),
     "wo_rot": [0, 1, 2, 9, 10, 11, 12],  # without the 6D rotation slots 3:9
     "wo_vel": [0, 1, 2, 3, 4, 5, 6, 7, 8, 12],  # without the velocity slots 9:12
+    # the released code's semantic_feat_mode rots / vel: only that group (it zeroes the other
+    # slots; a Linear's weights on always-zero inputs learn nothing, so reading fewer is alike)
+    "only_rot": [3, 4, 5, 6, 7, 8],
+    "only_vel": [9, 10, 11],
 }
 
 

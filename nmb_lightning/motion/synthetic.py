@@ -78,7 +78,7 @@ DEFAULT_CHARACTERS: tuple[CharacterSpec, ...] = (
                   cadence=0.6, wingbeat=1.2),
 )
 
-VERSION = 1
+VERSION = 2  # 2: local rotations without 180° twist flips (continuous_branches)
 OVERLAP = 30
 CLIP_LENGTHS = {"Walk": (120, 300), "Run": (80, 220), "Idle": (150, 320), "Attack": (60, 150),
                 "Turn": (140, 300)}

@@ -50,7 +50,49 @@ def render_tracks(rig: Rig, tracks: Tracks, frame_time: float = FRAME_TIME) -> M
                                                        pad, frame_time)
     pose = _snake_pose if rig.spec.plan == "snake" else _legged_pose
     local, root = pose(rig, tracks, phi, psi, speed, frame_time)
-    return to_motion(rig, local[pad:pad + n], root[pad:pad + n], frame_time)
+    local = continuous_branches(local[pad:pad + n], rig.parents, rig.offsets)
+    return to_motion(rig, local, root[pad:pad + n], frame_time)
+
+
+def continuous_branches(local: np.ndarray, parents: np.ndarray, offsets: np.ndarray
+                        ) -> np.ndarray:
+    """Local rotations (F, J, 3, 3) without 180° twist flips, the same joint positions.
+
+    A joint whose children all lie along one bone direction u can turn by π about u without
+    moving any joint (its children's rotations compensating); the leg IK's frames do exactly
+    that when the bend plane's pole passes the bone. Per such joint, parents first, each frame
+    keeps the branch nearer the previous frame's, so rotations are as continuous as the
+    positions they produce.
+    """
+    local = local.copy()
+    n_j = local.shape[1]
+    children = [[c for c in range(n_j) if parents[c] == j] for j in range(n_j)]
+    depth = np.zeros(n_j, dtype=int)
+    for j in range(n_j):
+        p = parents[j]
+        while p >= 0:
+            depth[j], p = depth[j] + 1, parents[p]
+    for j in np.argsort(depth, kind="stable"):  # a parent's flip reaches its children first
+        kids = children[j]
+        dirs = [offsets[c] / np.linalg.norm(offsets[c]) for c in kids
+                if np.linalg.norm(offsets[c]) > 1e-9]
+        if not dirs or len(dirs) < len(kids):
+            continue
+        u = dirs[0]
+        if any(abs(float(d @ u)) < 1 - 1e-9 for d in dirs):
+            continue  # children in different directions pin the rotation down
+        flip = 2.0 * np.outer(u, u) - np.eye(3)  # rotation by π about u
+        r = local[:, j]
+        step = np.swapaxes(r[:-1], -1, -2) @ r[1:]  # frame-to-frame change
+        stay = np.trace(step, axis1=-2, axis2=-1)
+        turn = np.trace(step @ flip, axis1=-2, axis2=-1)
+        parity = np.concatenate([[0], np.cumsum(turn > stay)]) % 2 == 1
+        if not parity.any():
+            continue
+        local[parity, j] = local[parity, j] @ flip
+        for c in kids:
+            local[parity, c] = flip @ local[parity, c]  # flip is its own inverse
+    return local
 
 
 def rest_motion(rig: Rig, n_frames: int = 3, frame_time: float = FRAME_TIME) -> Motion:

@@ -16,7 +16,8 @@ EVAL_METRICS = (("fid", "FID ↓", "min"), ("proximity", "Proximity ↓", "min")
                 ("jerk_ratio", "Jerk ratio ~1", "one"), ("intra_div_diff", "IntraDivDiff ↓", "min"))
 # The paper's row names for the settings it reports.
 LABELS = {("ablation", "none"): "Full", ("ablation", "wo_rot"): "w/o Rot",
-          ("ablation", "wo_vel"): "w/o Vel", ("schedule", "ease"): "Ease 1.0",
+          ("ablation", "wo_vel"): "w/o Vel", ("ablation", "only_rot"): "Rot only",
+          ("ablation", "only_vel"): "Vel only", ("schedule", "ease"): "Ease 1.0",
           ("schedule", "linear"): "Linear", ("schedule", "ease2"): "Ease 2.0",
           ("schedule", "constant"): "Constant"}
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -136,3 +139,13 @@ def test_original_space_export_recanonicalises_to_the_same_features(zoo, tmp_pat
     assert np.abs(back[..., 3:9] - feats[:-1, :, 3:9]).max() < 1e-3  # rotations
     raw_size = np.ptp(load_bvh(zoo / name / "__Run.bvh").global_positions()[..., 1])
     assert abs(np.ptp(positions_of(orig)[..., 1]) - raw_size) / raw_size < 0.05
+
+
+def test_committed_groundtruth_report_rebuilds_from_its_records():
+    """reports/blend_groundtruth.md is exactly what its committed JSON records render to."""
+    from nmb_lightning.blending.groundtruth import markdown
+
+    root = Path(__file__).resolve().parents[2] / "reports"
+    records = [json.loads((root / "blend_groundtruth" / f"{n}.json").read_text())
+               for n in ("gt100", "gt20_ddim", "gt20_even")]
+    assert markdown(records) + "\n" == (root / "blend_groundtruth.md").read_text()

@@ -30,3 +30,18 @@ def test_zoo_generates_preprocesses_and_loads(tmp_path):
     assert batch.motion.shape[0] == 8 and torch.isfinite(batch.motion).all()
     spread = batch.n_joints.max() - batch.n_joints.min()
     assert spread < max(sizes) - min(sizes)  # bucketing groups similar skeletons
+
+
+def test_a_zoo_of_an_older_generator_is_regenerated(tmp_path, capsys):
+    import json
+
+    from nmb_lightning.data.zoo import ZOO_MARKER, zoo_raw_dir
+    from nmb_lightning.motion.synthetic import VERSION
+
+    old = zoo_raw_dir(tmp_path, seed=0)
+    old.mkdir(parents=True)
+    (old / ZOO_MARKER).write_text(json.dumps({"version": VERSION - 1}))
+    (old / "stale.bvh").write_text("from the old generator")
+    raw = ensure_zoo(tmp_path, seed=0)
+    assert json.loads((raw / ZOO_MARKER).read_text())["version"] == VERSION
+    assert not (raw / "stale.bvh").exists() and "regenerating" in capsys.readouterr().out

@@ -114,6 +114,13 @@ def test_ablation_removes_slots_from_the_encoder_input():
     moved = x.motion.clone()
     moved[..., 9:12] += 5.0  # velocities are invisible to a wo_vel encoder
     torch.testing.assert_close(m.encode(moved, cond), z1)
+    m = build_model(16, d=32, layers=1, ffn=64, ablation="only_rot").eval()
+    assert m.encoder.embed.joint.in_features == 6
+    moved = x.motion.clone()
+    moved[..., [0, 1, 2, 9, 10, 11, 12]] += 5.0  # all but rotations: invisible to only_rot
+    torch.testing.assert_close(m.encode(moved, cond), m.encode(x.motion, cond))
+    assert build_model(16, d=32, layers=1, ffn=64, ablation="only_vel").encoder.embed.joint \
+        .in_features == 3
     with pytest.raises(ValueError, match="unknown feature ablation"):
         build_model(16, ablation="wo_everything")
 

@@ -270,3 +270,57 @@ def test_command_line_prints_a_summary(tmp_path, capsys):
     line = capsys.readouterr().out.strip()
     assert "\n" not in line and "characters" in line and "ground-truth" in line
     assert (tmp_path / "z" / "ground_truth" / "index.json").exists()
+
+
+def _twist_flips(motion) -> int:
+    """Joint-frames whose local rotation jumps by > 90° while its children's bone directions
+    turn by at least 60° less: rotation jumps the positions do not explain."""
+    r, pos = motion.rotations, motion.global_positions()
+    step = np.swapaxes(r[:-1], -1, -2) @ r[1:]
+    jump = np.degrees(np.arccos(np.clip((np.trace(step, axis1=-2, axis2=-1) - 1) / 2, -1, 1)))
+    count = 0
+    for j in range(motion.n_joints):
+        kids = [c for c in range(motion.n_joints) if motion.parents[c] == j]
+        if not kids:
+            continue
+        d = pos[:, kids] - pos[:, j:j + 1]
+        d /= np.linalg.norm(d, axis=-1, keepdims=True) + 1e-12
+        turn = np.degrees(np.arccos(np.clip((d[1:] * d[:-1]).sum(-1), -1, 1))).max(-1)
+        count += int(((jump[:, j] > 90) & (jump[:, j] > turn + 60)).sum())
+    return count
+
+
+def test_local_rotations_are_continuous_in_every_zoo_file(zoo):
+    """The leg IK's frames used to flip by 180° about the bone where positions move smoothly
+    (generator v1: 220 joint-frames in Gecko Run, Beetle Run and Pony→Beetle Run)."""
+    flips = {p.relative_to(zoo[0]).as_posix(): n for p in sorted(zoo[0].rglob("*.bvh"))
+             if (n := _twist_flips(load_bvh(p)))}
+    assert flips == {}
+
+
+def test_branch_continuity_keeps_every_position():
+    from nmb_lightning.motion.kinematics import forward_kinematics
+    from nmb_lightning.motion.synthetic_render import continuous_branches
+
+    rng = np.random.default_rng(0)
+    parents = np.array([-1, 0, 1, 2])
+    offsets = np.array([[0, 0, 0], [0, 1.0, 0], [0, 1.0, 0], [0, 0.5, 0.0]])
+    n = 20
+    axis = np.array([0, 1.0, 0])
+    flip = 2 * np.outer(axis, axis) - np.eye(3)
+    local = np.broadcast_to(np.eye(3), (n, 4, 3, 3)).copy()
+    bend = np.linspace(0, 1, n)
+    local[:, 2] = [[[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]]
+                   for b in bend]
+    flipped = local.copy()
+    mask = rng.random(n) < 0.4
+    flipped[mask, 1] = flipped[mask, 1] @ flip  # joint 1 turns by π about its bone ...
+    flipped[mask, 2] = flip @ flipped[mask, 2]  # ... and its child compensates
+    trans = np.repeat(offsets[None], n, 0)
+    pos = forward_kinematics(flipped, trans, parents)[1]
+    fixed = continuous_branches(flipped, parents, offsets)
+    np.testing.assert_allclose(forward_kinematics(fixed, trans, parents)[1], pos, atol=1e-12)
+    if not mask[0]:  # the first frame sets the branch: then every flip is undone
+        np.testing.assert_allclose(fixed, local, atol=1e-12)
+    step = np.swapaxes(fixed[:-1, 1], -1, -2) @ fixed[1:, 1]
+    assert np.trace(step, axis1=-2, axis2=-1).min() > 3 - 1e-9  # joint 1 no longer jumps
