@@ -6,6 +6,8 @@ defaults:
 
 ckpt_path: ???
 anytop_ckpt: null        # the AnyTop baseline (train it with model=anytop); null: skipped
+fid_ckpt: null           # the NMB checkpoint whose encoder defines FID (null: ckpt_path's, as
+                         # the paper); one fixed encoder makes FIDs of different models comparable
 cache_dir: null          # null: the checkpoint's training cache
 settings: [in_skel, cross, retarget]
 methods: null            # null: every method of each setting (ours, baselines); or a list

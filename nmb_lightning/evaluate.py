@@ -47,8 +47,11 @@ def evaluate(cfg: DictConfig) -> dict:
                       repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
                       seed=int(cfg.seed), reconstruction=cfg.reconstruction,
                       metric_source=cfg.metric_source)
+    fid = None
+    if cfg.get("fid_ckpt"):
+        fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
     ev = Evaluator(make_engine(model, cfg.device, cfg.get("spacing", "ddim")), cache, ecfg,
-                   anytop)
+                   anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs
     lists = {}
@@ -76,6 +79,7 @@ def evaluate(cfg: DictConfig) -> dict:
             results.append(evaluate_pairs(ev, setting, method, pairs, progress))
     table = format_table(results)
     record = {"checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
+              "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
               "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
               "results": results}
     if cfg.probes:
@@ -89,7 +93,8 @@ def evaluate(cfg: DictConfig) -> dict:
         from .blending.groundtruth import table as gt_table
 
         record["groundtruth"] = gt_evaluate(cfg.ckpt_path, int(cfg.steps), int(cfg.seed),
-                                            limit=cfg.pairs.limit)
+                                            limit=cfg.pairs.limit,
+                                            spacing=cfg.get("spacing", "ddim"))
         table += "\n\nZoo ground truth (canonical units):\n" + gt_table(record["groundtruth"])
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")

@@ -22,7 +22,9 @@ from ..motion.reconstruct import positions_of
 from .baselines import crossfade
 
 SETTINGS = ("in_skel", "cross", "retarget")
-METHODS = {"in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion"),
+# "gt": the target's own first transition-length frames, scored by the same code — what a
+# real motion scores on these pairs (a reference row, not a method)
+METHODS = {"in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion", "gt"),
            "cross": ("ours_ddim", "ours_ddpm"), "retarget": ("ours_ddpm",)}
 MIN_GT = 20  # GT clips must be longer than this (F.2)
 
@@ -54,15 +56,20 @@ class _Char:
 
 
 class Evaluator:
-    """Scores methods on pairs. ``engine`` is the NMB model (its encoder gives FID's codes);
-    ``anytop`` an optional unconditioned model for the AnyTop baseline."""
+    """Scores methods on pairs. ``engine`` is the NMB model; ``anytop`` an optional
+    unconditioned model for the AnyTop baseline; ``fid_engine`` the model whose encoder
+    defines FID's space (default: ``engine``'s, as the paper; one fixed encoder makes the FIDs
+    of different models comparable)."""
 
     def __init__(self, engine: BlendEngine, cache: MotionCache, cfg: EvalConfig,
-                 anytop: BlendEngine | None = None):
+                 anytop: BlendEngine | None = None, fid_engine: BlendEngine | None = None):
         if not engine.semantic:
             raise ValueError("evaluation needs the NMB checkpoint (its encoder defines FID); "
                              "pass an AnyTop checkpoint as the anytop baseline instead")
+        if fid_engine is not None and not fid_engine.semantic:
+            raise ValueError("fid_ckpt must be an NMB checkpoint: its encoder defines FID")
         self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
+        self.fid_engine = fid_engine or engine
         self._chars: dict[str, _Char] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
         self._codes: dict[str, np.ndarray] = {}  # codes of input clips, shared by methods
@@ -98,8 +105,8 @@ class Evaluator:
         clip's codes are computed once, whichever methods score it."""
         if features is None and subject.source in self._codes:
             return self._codes[subject.source]
-        b = self.engine.batch([subject.sample(features)])
-        z = self.engine.encode(b)[0, 1:].double().cpu().numpy()
+        b = self.fid_engine.batch([subject.sample(features)])
+        z = self.fid_engine.encode(b)[0, 1:].double().cpu().numpy()
         if features is None:
             self._codes[subject.source] = z
         return z
@@ -112,7 +119,15 @@ class Evaluator:
         alpha = tl.alpha(cfg.schedule)
         names = ref.character.record.joint_names
         outputs: list[tuple[np.ndarray, np.ndarray]] = []  # (metric positions, features)
-        if method.startswith("nla_"):
+        s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
+        if method == "gt":
+            if setting != "in_skel":
+                raise ValueError("the gt reference row exists for the in_skel setting only")
+            # a hard cut at the transition's start: its window is the target's real opening,
+            # with real motion on both sides for the encoder's temporal window
+            feats = np.concatenate([ref.features[:s], tgt.features[: tl.n_out - s]])
+            outputs.append((flatten_positions(positions_from_features(feats), names), feats))
+        elif method.startswith("nla_"):
             _, pos, feats = crossfade(ref, tgt, tl, alpha, method.split("_", 1)[1])
             outputs.append((flatten_positions(pos, names), feats))
         else:
@@ -132,7 +147,6 @@ class Evaluator:
                                             frame_time=ref.frame_time, mode=cfg.reconstruction)
                     pos = positions_of(ex.motion)
                 outputs.append((flatten_positions(pos, names), res.features[k]))
-        s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
         gen_codes = np.concatenate([self.codes(ref, f)[s:e] for _, f in outputs])
         if setting == "retarget":
             ref_codes = self.codes(tgt)
@@ -185,15 +199,22 @@ def _fmt(m: dict, se: bool = False) -> str:
     return f"{m['mean']:.3f} ± {spread:.3f}" if np.isfinite(m["mean"]) else "n/a"
 
 
+def _quartiles(m: dict) -> str:
+    if "q1" not in m or not np.isfinite(m["median"]):
+        return "n/a"
+    return f"{m['median']:.2f} [{m['q1']:.2f}, {m['q3']:.2f}]"
+
+
 def format_table(results: list[dict]) -> str:
-    """The paper's tables: FID mean ± SE, the others mean ± std (F.6, F.7)."""
-    lines = ["| setting | method | pairs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | IntraDivDiff ↓ |",
-             "|---|---|---|---|---|---|---|"]
+    """The paper's tables: FID mean ± SE, the others mean ± std (F.6, F.7); the Jerk ratio,
+    heavy-tailed, also as median [quartiles]."""
+    lines = ["| setting | method | pairs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | Jerk ratio "
+             "median [IQR] | IntraDivDiff ↓ |", "|---|---|---|---|---|---|---|---|"]
     for r in results:
         m = r["metrics"]
         lines.append(f"| {r['setting']} | {r['method']} | {r['pairs']} | {_fmt(m['fid'], True)} | "
                      f"{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
-                     f"{_fmt(m['intra_div_diff'])} |")
+                     f"{_quartiles(m['jerk_ratio'])} | {_fmt(m['intra_div_diff'])} |")
     return "\n".join(lines)
 
 

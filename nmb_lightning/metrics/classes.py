@@ -40,11 +40,14 @@ class _PerSample(Metric):
         n = v.numel()
         if n == 0:
             nan = torch.tensor(float("nan"), dtype=torch.float64)
-            return {"mean": nan, "std": nan, "se": nan, "median": nan, "n": torch.tensor(0)}
+            return {"mean": nan, "std": nan, "se": nan, "median": nan, "q1": nan, "q3": nan,
+                    "n": torch.tensor(0)}
         std = v.std(unbiased=self.standard_error) if n > 1 else torch.tensor(0.0,
                                                                                dtype=v.dtype)
         se = (v.std(unbiased=True) / n**0.5) if n > 1 else torch.tensor(float("nan"))
-        return {"mean": v.mean(), "std": std, "se": se, "median": v.median(),
+        # quartiles and median interpolated as numpy does (not torch.median's lower middle)
+        q1, med, q3 = torch.quantile(v, torch.tensor([0.25, 0.5, 0.75], dtype=v.dtype))
+        return {"mean": v.mean(), "std": std, "se": se, "median": med, "q1": q1, "q3": q3,
                 "n": torch.tensor(n)}
 
 

@@ -66,8 +66,12 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "metrics.json").read_text())
     rows = {(r["setting"], r["method"]) for r in rec["results"]}
-    assert {("in_skel", "ours_ddim"), ("in_skel", "nla_euler"), ("cross", "ours_ddim"),
-            ("cross", "ours_ddpm"), ("retarget", "ours_ddpm")} <= rows
+    assert {("in_skel", "ours_ddim"), ("in_skel", "nla_euler"), ("in_skel", "gt"),
+            ("cross", "ours_ddim"), ("cross", "ours_ddpm"), ("retarget", "ours_ddpm")} <= rows
+    gt = next(r for r in rec["results"] if r["method"] == "gt")["metrics"]
+    assert gt["proximity"]["mean"] < 1e-9  # a real window of a pool clip: its own neighbour
+    jr = gt["jerk_ratio"]
+    assert jr["q1"] <= jr["median"] <= jr["q3"]
     for r in rec["results"]:
         m = r["metrics"]
         assert r["pairs"] == 2 and np.isfinite(m["fid"]["mean"]) and m["fid"]["n"] == 2
@@ -102,3 +106,26 @@ def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
         assert 0 <= p[task]["k5"] <= 1 and 0 < p[task]["chance"] <= 1
     assert p["group"]["classes"] == 5
     assert (out / "latent_tsne.png").stat().st_size > 5000
+
+
+def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
+    """fid_ckpt: every method is scored in one encoder's space; the other metrics do not
+    depend on it."""
+    import torch
+
+    from nmb_lightning.blending import make_engine
+    from nmb_lightning.blending.engine import BlendEngine
+    from nmb_lightning.evaluation import evaluate_pairs
+    from nmb_lightning.model import build_model
+
+    cache = open_model_cache(tiny_model.cache_dir)
+    torch.manual_seed(123)
+    other = BlendEngine(build_model(**tiny_model.config["net"]))
+    pairs = [("Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0")]
+    own = evaluate_pairs(Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2)),
+                         "in_skel", "nla_euler", pairs)["metrics"]
+    fixed = evaluate_pairs(Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2),
+                                     fid_engine=other), "in_skel", "nla_euler", pairs)["metrics"]
+    for key in ("proximity", "jerk_ratio", "intra_div_diff"):
+        assert fixed[key]["mean"] == own[key]["mean"], key
+    assert abs(fixed["fid"]["mean"] - own["fid"]["mean"]) > 1e-6
