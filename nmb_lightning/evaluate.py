@@ -9,6 +9,7 @@ Returns the flat metrics (``eval/<setting>/<method>/<metric>``), so sweeps can o
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import hydra
@@ -78,7 +79,11 @@ def evaluate(cfg: DictConfig) -> dict:
         for method in methods:
             results.append(evaluate_pairs(ev, setting, method, pairs, progress))
     table = format_table(results)
-    record = {"checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
+    from .sweeps.jobs import code_version
+
+    record = {"git": code_version(), "command": " ".join(["python -m nmb_lightning.evaluate",
+                                                          *sys.argv[1:]]),
+              "checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
               "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
               "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
               "results": results}

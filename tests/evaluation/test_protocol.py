@@ -129,3 +129,16 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
     for key in ("proximity", "jerk_ratio", "intra_div_diff"):
         assert fixed[key]["mean"] == own[key]["mean"], key
     assert abs(fixed["fid"]["mean"] - own["fid"]["mean"]) > 1e-6
+
+
+def test_committed_evaluation_tables_rebuild_from_their_records():
+    """Every committed evaluation run's metrics.md is what its metrics.json renders to."""
+    from nmb_lightning.evaluation import format_table
+
+    runs = sorted((REPO / "reports" / "evaluation").glob("**/metrics.json"))
+    assert runs, "no committed evaluation records"
+    for path in runs:
+        rec = json.loads(path.read_text())
+        assert rec["git"] and "+dirty" not in rec["git"], path
+        table = (path.parent / "metrics.md").read_text().split("\n\n")[0].strip()
+        assert format_table(rec["results"]) == table, path
