@@ -2,7 +2,9 @@
 
 Reads every job of a Hydra multirun (train or evaluate; an Optuna study too), groups jobs by the
 overrides that vary (replicates such as ``seed`` averaged) and writes ``reports/<name>.md`` and
-``.csv`` with figures in ``reports/<name>/``.
+``.csv`` with figures in ``reports/<name>/``, and the jobs' records in ``reports/<name>/runs/``
+(see :mod:`.archive`): ``python -m nmb_lightning.report reports/<name>/runs --name <name>``
+rebuilds the same tables. A report of uncommitted code says so at its top.
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ import csv
 import io
 import os
 import platform
+import shutil
 import statistics
 import sys
 import time
 from pathlib import Path
 
+from .archive import archive, read_source
 from .collect import REPLICATE_KEYS, ReportError, Sweep, load_sweep
 
 
@@ -51,26 +55,43 @@ def _when(sweep: Sweep) -> tuple[str, str, float]:
     return time.strftime(fmt, time.gmtime(start)), time.strftime(fmt, time.gmtime(end)), end - start
 
 
-def manifest(sweep: Sweep) -> list[str]:
+def _machine() -> str:
+    import torch
+
+    return (f"{platform.machine()}, {os.cpu_count()} CPU threads, torch {torch.__version__}, "
+            f"Python {platform.python_version()}")
+
+
+def sweep_facts(sweep: Sweep) -> dict:
+    """What the manifest says that the records alone do not keep: recorded by an archive,
+    read off the live sweep otherwise."""
+    recorded = read_source(sweep.dir)
+    if recorded:
+        return recorded
     start, end, seconds = _when(sweep)
+    return {"sweep_dir": str(sweep.dir.resolve()), "start": start, "end": end,
+            "seconds": seconds, "machine": _machine(), "code": _code(sweep)}
+
+
+def manifest(sweep: Sweep, facts: dict | None = None) -> list[str]:
+    facts = facts or sweep_facts(sweep)
+    start, end, seconds = facts["start"], facts["end"], facts["seconds"]
     data = sorted({str((j.record or {}).get("cache") or (j.config.get("data") or {}).get("raw_dir"))
                    for j in sweep.jobs if j.record or j.config.get("data")})
-    ckpts = [f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs if j.checkpoint]
+    ckpts = facts.get("checkpoints") or [f"`{j.dir.name}`: `{j.checkpoint}`"
+                                         for j in sweep.jobs if j.checkpoint]
     secs = [j.info["seconds"] for j in sweep.jobs if "seconds" in j.info]
     states = {s: sum(j.status == s for j in sweep.jobs) for s in ("done", "pruned", "failed",
                                                                     "missing")}
-    import torch
-
     lines = ["## Manifest", "",
              f"- command: `{_command(sweep)}`",
-             f"- sweep directory: `{sweep.dir.resolve()}`",
-             f"- code: git {_code(sweep)}",
+             f"- sweep directory: `{facts['sweep_dir']}`",
+             f"- code: git {facts['code']}",
              f"- started {start}, last job finished {end} ({seconds / 60:.1f} min wall clock)",
              "- jobs: " + ", ".join(f"{v} {k}" for k, v in states.items() if v)
              + (f"; {sum(secs) / 60:.1f} min of job time, median "
                 f"{statistics.median(secs) / 60:.1f} min a job" if secs else ""),
-             f"- machine: {platform.machine()}, {os.cpu_count()} CPU threads, torch "
-             f"{torch.__version__}, Python {platform.python_version()}",
+             f"- machine: {facts['machine']}",
              "- data: " + ", ".join(f"`{d}`" for d in data if d and d != "None")]
     if ckpts:
         lines.append("- checkpoints: " + "; ".join(ckpts[:12]) +
@@ -83,17 +104,23 @@ def manifest(sweep: Sweep) -> list[str]:
 
 def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = "reports",
           replicates: tuple[str, ...] = REPLICATE_KEYS, strip: bool = True,
-          strip_steps: int = 20) -> Path:
-    """Write ``<out_dir>/<name>.md`` and ``.csv`` (+ figures in ``<out_dir>/<name>/``)."""
+          strip_steps: int = 20, keep_records: bool = True) -> Path:
+    """Write ``<out_dir>/<name>.md`` and ``.csv`` (+ figures in ``<out_dir>/<name>/`` and,
+    with ``keep_records``, the jobs' records in ``<out_dir>/<name>/runs/``)."""
     from ..utils.fs import atomic_write_text
     from . import plots
     from .tables import csv_rows, eval_tables, group_jobs, markdown, probe_rows
 
     sweep = load_sweep(sweep_dir)
-    name = name or sweep.dir.name
+    facts = sweep_facts(sweep)
+    from_records = bool(read_source(sweep.dir))
+    name = name or (sweep.dir.parent.name if from_records else sweep.dir.name)
     out = Path(out_dir)
     figures = out / name
     md_path = out / f"{name}.md"
+    if not from_records:  # the checkpoints' paths, as the live sweep has them
+        facts["checkpoints"] = [f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs
+                                if j.checkpoint]
 
     def rel(p: Path) -> str:
         return os.path.relpath(p, md_path.parent)
@@ -103,10 +130,13 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
     varying = [k for k in sweep.varying() if k not in replicates]
     reps = [k for k in sweep.varying() if k in replicates]
     lines = [f"# {name}", "",
-             f"{len(sweep.jobs)} {sweep.task} jobs in `{sweep.dir}`; rows vary "
+             f"{len(sweep.jobs)} {sweep.task} jobs in `{facts['sweep_dir']}`; rows vary "
              + (", ".join(f"`{k}`" for k in varying) or "nothing")
              + ("; averaged over " + ", ".join(f"`{k}`" for k in reps) if reps else "") + ".",
              "Bold: best, underlined: second best (↓ lower is better, ~1 closest to 1).", ""]
+    if "+dirty" in facts["code"] or "not recorded" in facts["code"]:
+        lines[2:2] = [f"> **Not traceable to a commit**: code {facts['code']}. Re-run the sweep "
+                      "from a clean checkout before quoting these figures.", ""]
     for t in tables:
         lines += [f"## {t.setting} / {t.method}", "", markdown(t), "",
                   f"Mean {t.err_kind}.", ""]
@@ -139,7 +169,17 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
         lines += ["## Latent t-SNE", "", " ".join(f"![{lab}]({rel(p)})" for lab, p in tsne), "",
                   "Left to right: " + ", ".join(lab for lab, _ in tsne) + ".", ""]
     if strip:
-        png = plots.blend_strip(groups, figures / "blend_strip.png", steps=strip_steps)
+        kept = sweep.dir.parent / "blend_strip.png"
+        if from_records:  # no checkpoints in the records: the strip their report drew
+            png = None
+            if facts.get("strip_steps") and kept.exists():
+                png, strip_steps = figures / "blend_strip.png", int(facts["strip_steps"])
+                if kept.resolve() != png.resolve():
+                    figures.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(kept, png)
+        else:
+            png = plots.blend_strip(groups, figures / "blend_strip.png", steps=strip_steps)
+            facts["strip_steps"] = strip_steps if png else None
         if png:
             lines += ["## Blend frames", "",
                       f"First in-skeleton benchmark pair of each setting ({strip_steps} DDIM "
@@ -149,7 +189,13 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
         from .optuna_report import section
 
         lines += section(sweep, figures, rel) + [""]
-    lines += manifest(sweep)
+    lines += manifest(sweep, facts)
+    if keep_records and not from_records:
+        archive(sweep, figures / "runs", facts)
+    if keep_records or from_records:
+        runs = f"{name}/runs"  # where the records sit beside the report
+        lines += [f"- records: `{runs}` (rebuild: `python -m nmb_lightning.report "
+                  f"reports/{runs} --name {name}`)"]
     atomic_write_text(md_path, "\n".join(lines) + "\n")
     rows = csv_rows(tables)
     if rows:

@@ -13,8 +13,10 @@ from .plots import _COLORS, _save, plt
 def load_study(sweep: Sweep):
     import optuna
 
+    from .archive import study_storage
+
     info = sweep.optuna or {}
-    storage = info.get("storage")
+    storage = study_storage(sweep)
     if not storage:
         return None
     if storage.startswith("sqlite:///") and not Path(storage[len("sqlite:///"):]).exists():

@@ -7,6 +7,7 @@ import csv
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -71,6 +72,18 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
         assert f"abl/{png}" in md
     assert "command: `python -m nmb_lightning.train -m" in md and "+ablation=none,wo_rot" in md
 
+    # the records kept beside the report rebuild the same tables, without the sweep folder or
+    # the checkpoints
+    runs = out / "abl" / "runs"
+    assert not list(runs.rglob("*.ckpt")) and (runs / "source.json").exists()
+    shutil.rmtree(sweep)
+    again = tmp_path / "again"
+    run("-m", "nmb_lightning.report", str(runs), "--out", str(again))
+    assert (again / "abl.md").read_text() == md
+    assert (again / "abl.csv").read_text() == (out / "abl.csv").read_text()
+    assert (again / "abl" / "blend_strip.png").read_bytes() == (
+        out / "abl" / "blend_strip.png").read_bytes()
+
 
 OPTUNA_STUDY = """\
 # @package _global_
@@ -125,6 +138,11 @@ def test_optuna_study_prunes_resumes_and_reports(tiny_run, tmp_path):
     assert "## Optuna study" in md and "| parameter | importance (fANOVA) |" in md
     assert re.search(r"\| 2 \| pruned \| [0-9.]+ \| 0 \| 3 \|", md)
     assert (out / "study" / "optuna_history.png").stat().st_size > 1000
+    # its records include a copy of the study's storage: the same report without the sweep
+    assert (out / "study" / "runs" / "study.db").exists()
+    shutil.rmtree(sweep)
+    run("-m", "nmb_lightning.report", str(out / "study" / "runs"), "--out", str(tmp_path / "b"))
+    assert (tmp_path / "b" / "study.md").read_text() == md
 
 
 def _sweep_files() -> list[Path]:
