@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import shutil
-import tempfile
 from pathlib import Path
+
+from ..utils.fs import atomic_dir
 
 ZOO_MARKER = "zoo.json"
 
@@ -34,13 +35,6 @@ def ensure_zoo(data_dir: Path, seed: int = 0) -> Path:
         except ValueError:
             pass
         shutil.rmtree(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    try:
+    with atomic_dir(target) as tmp:
         generate_zoo(tmp, seed=seed)
-        if target.exists():
-            shutil.rmtree(target)
-        tmp.rename(target)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return target

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import tempfile
 from pathlib import Path
 
 from .collect import Sweep
@@ -38,10 +37,9 @@ def study_storage(sweep: Sweep) -> str | None:
 
 def archive(sweep: Sweep, dest: Path, source: dict) -> Path:
     """Copy the sweep's records to ``dest`` (replaced whole, never half-written)."""
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
+    from ..utils.fs import atomic_dir
+
+    with atomic_dir(dest) as tmp:
         for name in SWEEP_FILES:
             if (sweep.dir / name).exists():
                 shutil.copyfile(sweep.dir / name, tmp / name)
@@ -55,9 +53,4 @@ def archive(sweep: Sweep, dest: Path, source: dict) -> Path:
                     (tmp / job.dir.name / rel).parent.mkdir(parents=True, exist_ok=True)
                     shutil.copyfile(src, tmp / job.dir.name / rel)
         (tmp / SOURCE).write_text(json.dumps(source, indent=1) + "\n")
-        if dest.exists():
-            shutil.rmtree(dest)
-        tmp.rename(dest)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return dest
+    return Path(dest)
