@@ -9,7 +9,6 @@ Returns the flat metrics (``eval/<setting>/<method>/<metric>``), so sweeps can o
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import hydra
@@ -38,11 +37,12 @@ def evaluate(cfg: DictConfig) -> dict:
         if s not in SETTINGS:
             raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
+    spacing = cfg.get("spacing", "ddim")
     cache = open_model_cache(Path(cfg.cache_dir) if cfg.cache_dir else model.cache_dir)
     anytop = None
     if cfg.anytop_ckpt:
         anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device,
-                             cfg.get("spacing", "ddim"))
+                             spacing)
     ecfg = EvalConfig(steps=int(cfg.steps), overlap=int(cfg.overlap),
                       schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
                       repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
@@ -51,7 +51,7 @@ def evaluate(cfg: DictConfig) -> dict:
     fid = None
     if cfg.get("fid_ckpt"):
         fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
-    ev = Evaluator(make_engine(model, cfg.device, cfg.get("spacing", "ddim")), cache, ecfg,
+    ev = Evaluator(make_engine(model, cfg.device, spacing), cache, ecfg,
                    anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs
@@ -79,11 +79,10 @@ def evaluate(cfg: DictConfig) -> dict:
         for method in methods:
             results.append(evaluate_pairs(ev, setting, method, pairs, progress))
     table = format_table(results)
-    from .sweeps.jobs import code_version
+    from .sweeps.jobs import provenance
 
-    record = {"git": code_version(), "command": " ".join(["python -m nmb_lightning.evaluate",
-                                                          *sys.argv[1:]]),
-              "checkpoint": str(cfg.ckpt_path), "anytop_checkpoint": cfg.anytop_ckpt,
+    record = {**provenance("nmb_lightning.evaluate"), "checkpoint": str(cfg.ckpt_path),
+              "anytop_checkpoint": cfg.anytop_ckpt,
               "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
               "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
               "results": results}
@@ -99,7 +98,7 @@ def evaluate(cfg: DictConfig) -> dict:
 
         record["groundtruth"] = gt_evaluate(cfg.ckpt_path, int(cfg.steps), int(cfg.seed),
                                             limit=cfg.pairs.limit,
-                                            spacing=cfg.get("spacing", "ddim"))
+                                            spacing=spacing)
         table += "\n\nZoo ground truth (canonical units):\n" + gt_table(record["groundtruth"])
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")

@@ -63,9 +63,8 @@ def _call_seconds(net, batch, repeats: int) -> tuple[list[float], float]:
     import torch
     from torch.utils.flop_counter import FlopCounterMode
 
-    from ..lit.module import batch_condition
 
-    cond = batch_condition(batch)
+    cond = batch.condition()
     z = torch.randn(len(batch), batch.motion.shape[1] + 1, net.decoder.d)
     t = torch.zeros(len(batch), dtype=torch.long)
     with torch.no_grad():

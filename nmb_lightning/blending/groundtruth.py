@@ -164,11 +164,10 @@ def main(argv: list[str] | None = None) -> int:
         p.error("give a checkpoint (or --render saved results)")
 
     def task() -> int:
-        from ..sweeps.jobs import code_version
+        from ..sweeps.jobs import provenance
 
         res = evaluate(a.ckpt, a.steps, a.seed, a.limit, spacing=a.spacing)
-        res.update(git=code_version(), command=" ".join(["python -m nmb_lightning.blending."
-                                                         "groundtruth", *(argv or sys.argv[1:])]))
+        res.update(provenance("nmb_lightning.blending.groundtruth", argv))
         print(table(res))
         if a.out:
             atomic_write_text(a.out, json.dumps(res, indent=1) + "\n")

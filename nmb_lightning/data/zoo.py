@@ -28,10 +28,10 @@ def ensure_zoo(data_dir: Path, seed: int = 0) -> Path:
     marker = target / ZOO_MARKER
     if marker.exists():
         try:
-            if json.loads(marker.read_text()).get("version") == VERSION:
+            made_by = json.loads(marker.read_text()).get("version")
+            if made_by == VERSION:
                 return target
-            print(f"{target}: made by zoo generator v"
-                  f"{json.loads(marker.read_text()).get('version')}, regenerating with v{VERSION}")
+            print(f"{target}: made by zoo generator v{made_by}, regenerating with v{VERSION}")
         except ValueError:
             pass
         shutil.rmtree(target)

@@ -1,5 +1,5 @@
 """Lightning glue: the training module and callbacks."""
 
-from .module import NMBLitModule, batch_condition
+from .module import NMBLitModule
 
-__all__ = ["NMBLitModule", "batch_condition"]
+__all__ = ["NMBLitModule"]

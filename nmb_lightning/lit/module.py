@@ -35,11 +35,6 @@ def _set_rng_states(states: dict) -> None:
     random.setstate(states["python"])
 
 
-def batch_condition(batch: MotionBatch) -> dict:
-    """The skeleton conditions the networks read, from a batch."""
-    return batch.condition()
-
-
 class NMBLitModule(L.LightningModule):
     """Trains encoder and decoder jointly: x_t = q(x0, t), z = E(x0), loss(D(x_t, t, z), x0).
 
@@ -73,7 +68,7 @@ class NMBLitModule(L.LightningModule):
         t = torch.randint(0, self.schedule.num_steps, (n,), device=dev, generator=generator)
         noise = torch.randn(x0.shape, device=dev, generator=generator, dtype=x0.dtype)
         x_t = self.schedule.q_sample(x0, t, noise)
-        cond = batch_condition(batch)
+        cond = batch.condition()
         z = self.net.encode(x0, cond)
         x0_hat = self.net(x_t, t, cond, z)
         return diffusion_loss(x0, x0_hat, batch.mean, batch.std, batch.frame_mask,

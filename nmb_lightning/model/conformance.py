@@ -122,8 +122,6 @@ def _codes(a: np.ndarray) -> np.ndarray:
 def run_checks(path: str | Path) -> list[Check]:
     """Every comparison of one golden file."""
     from ..blending.engine import BlendEngine
-    from ..blending.schedules import Schedule
-    from ..blending.timeline import Timeline
 
     g = Golden(path)
     z = g.z
@@ -187,7 +185,7 @@ def run_checks(path: str | Path) -> list[Check]:
         checks.append(Check(name, g.real_error(ours, g.motion(f"output/{key}_step")), tol))
         checks.append(Check(f"{name}: model time step (entries differing)", float(
             (sched.timesteps[z[f"input/{idx}"]] != z[f"input/{idx}_original"]).sum()), 0))
-    checks += _mix_checks(g, net, BlendEngine(net), Timeline, Schedule)
+    checks += _mix_checks(g, net, BlendEngine(net))
     return checks
 
 
@@ -205,8 +203,11 @@ def _schedule_check(name: str, sched: NoiseSchedule, z, prefix: str) -> Check:
                  1e-12, "float64 arrays")
 
 
-def _mix_checks(g: Golden, net: MotionAutoencoder, engine, Timeline, Schedule) -> list[Check]:
+def _mix_checks(g: Golden, net: MotionAutoencoder, engine) -> list[Check]:
     """The blending call: α, semantic LERP on the output timeline, decoder on the mixed code."""
+    from ..blending.schedules import Schedule
+    from ..blending.timeline import Timeline
+
     z = g.z
     n_ref, n_tgt = (int(v) for v in z["input/mix_control_lengths"])
     n_out = int(z["input/mix_gen_lengths"][0])

@@ -26,7 +26,7 @@ class ReferenceWeightsError(ValueError):
     """A state dict that is not (or not entirely) the released NMB model's."""
 
 
-def _renames(layers: int, head_depth: int, pool: str, modulated: bool) -> dict[str, str]:
+def _renames(layers: int, head_depth: int, pool: str) -> dict[str, str]:
     """reference key -> our key, for every parameter that maps one to one."""
     out: dict[str, str] = {}
     embed = {"root_embedding": "root", "joint_embedding": "joint",
@@ -43,8 +43,6 @@ def _renames(layers: int, head_depth: int, pool: str, modulated: bool) -> dict[s
                   "cross_attn.out_proj": "modulation.out", "cross_norm": "norm_m",
                   "timestep_embed": "time"}
     for ref, ours, decoder in ((ENC, "encoder", False), (DEC, "decoder", True)):
-        if decoder and not modulated:
-            continue
         for a, b in embed.items():
             for p in ("weight", "bias"):
                 out[f"{ref}.input_process.{a}.{p}"] = f"{ours}.embed.{b}.{p}"
@@ -71,14 +69,14 @@ def _renames(layers: int, head_depth: int, pool: str, modulated: bool) -> dict[s
     return out
 
 
-def _fused(layers: int) -> dict[str, tuple[str, str]]:
-    """our fused spatial q/k/v key -> (reference key pattern with {}, parameter kind)."""
+def _fused(layers: int) -> dict[str, str]:
+    """our fused spatial q/k/v key -> the reference's key pattern ({} = q, k or v)."""
     out = {}
     for ref, ours in ((ENC, "encoder"), (DEC, "decoder")):
         for n in range(layers):
             for p in ("weight", "bias"):
                 out[f"{ours}.layers.{n}.spatial.qkv.{p}"] = (
-                    f"{ref}.backbone.layers.{n}.spatial_attn.model.linear_{{}}.{p}", p)
+                    f"{ref}.backbone.layers.{n}.spatial_attn.model.linear_{{}}.{p}")
     return out
 
 
@@ -141,7 +139,7 @@ def from_reference(state: Mapping[str, torch.Tensor], config: Mapping | None = N
     """
     state = {k.removeprefix("module."): v for k, v in state.items()}
     cfg = dict(config or reference_config(state))
-    renames = _renames(cfg["layers"], cfg["head_depth"], cfg.get("pool", "mean"), True)
+    renames = _renames(cfg["layers"], cfg["head_depth"], cfg.get("pool", "mean"))
     fused = _fused(cfg["layers"])
     used: set[str] = set()
     out: dict[str, torch.Tensor] = {}
@@ -150,7 +148,7 @@ def from_reference(state: Mapping[str, torch.Tensor], config: Mapping | None = N
             raise ReferenceWeightsError(f"{ref}: missing from the reference state dict")
         out[ours] = state[ref]
         used.add(ref)
-    for ours, (pattern, _) in fused.items():
+    for ours, pattern in fused.items():
         parts = []
         for c in "qkv":
             key = pattern.format(c)
@@ -168,7 +166,7 @@ def from_reference(state: Mapping[str, torch.Tensor], config: Mapping | None = N
 
 def to_reference(state: Mapping[str, torch.Tensor], config: Mapping) -> dict[str, torch.Tensor]:
     """The reference's state dict from ours (the inverse of :func:`from_reference`)."""
-    renames = _renames(config["layers"], config["head_depth"], config.get("pool", "mean"), True)
+    renames = _renames(config["layers"], config["head_depth"], config.get("pool", "mean"))
     inverse = {ours: ref for ref, ours in renames.items()}
     fused = _fused(config["layers"])
     out: dict[str, torch.Tensor] = {}
@@ -176,9 +174,8 @@ def to_reference(state: Mapping[str, torch.Tensor], config: Mapping) -> dict[str
         if key in inverse:
             out[inverse[key]] = value.detach().clone()
         elif key in fused:
-            pattern, _ = fused[key]
             for c, part in zip("qkv", value.chunk(3, dim=0), strict=True):
-                out[pattern.format(c)] = part.detach().clone()
+                out[fused[key].format(c)] = part.detach().clone()
         else:
             raise ReferenceWeightsError(f"{key}: no counterpart in the released NMB model")
     return out

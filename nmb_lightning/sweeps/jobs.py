@@ -84,6 +84,12 @@ def code_version() -> str:
     return head + ("+dirty" if dirty else "")
 
 
+def provenance(prog: str, argv: list[str] | None = None) -> dict[str, str]:
+    """``git`` (the running code's commit) and ``command`` (as typed) for a run's record."""
+    return {"git": code_version(),
+            "command": " ".join([f"python -m {prog}", *(sys.argv[1:] if argv is None else argv)])}
+
+
 def _write_job_record(job_dir: Path, started: float, state: str) -> None:
     """``job.json``: when and where the job ran and on which code (read by the reports)."""
     record = {"state": state, "started": started, "seconds": time.time() - started,

@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from nmb_lightning.data.collate import collate_motion
-from nmb_lightning.lit import batch_condition
 from nmb_lightning.model import build_model
 from nmb_lightning.model.embedding import sinusoidal
 from nmb_lightning.motion import Skeleton
@@ -33,7 +32,7 @@ def tiny():
 
 
 def _run(model, batch, t=None, z=None):
-    cond = batch_condition(batch)
+    cond = batch.condition()
     t = torch.full((len(batch),), 7) if t is None else t
     z = model.encode(batch.motion, cond) if z is None else z
     return model(batch.motion, t, cond, z), z
@@ -70,7 +69,7 @@ def test_semantic_code_matters(tiny):
 def test_variants_run(options):
     model = build_model(16, d=32, layers=1, heads=4, ffn=64, **options).eval()
     batch = collate_motion([_item(5, 8, 2)])
-    cond = batch_condition(batch)
+    cond = batch.condition()
     z = model.encode(batch.motion, cond)
     assert (z is None) == (options.get("kind") == "anytop")
     assert model(batch.motion, torch.tensor([3]), cond, z).shape == (1, 8, 5, 13)
@@ -108,7 +107,7 @@ def test_ablation_removes_slots_from_the_encoder_input():
     m = build_model(16, d=32, layers=1, ffn=64, ablation="wo_vel")
     assert m.encoder.embed.joint.in_features == 10
     x = collate_motion([_item(5, 8, 2)])
-    cond = batch_condition(x)
+    cond = x.condition()
     m.eval()
     z1 = m.encode(x.motion, cond)
     moved = x.motion.clone()
