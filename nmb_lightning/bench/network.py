@@ -192,3 +192,26 @@ def _train_growth() -> list[Result]:
                            note=f"train step s (batch {TRAIN_BATCH}) at {axis}=" + ", ".join(
                                f"{x}: {t:.3f}" for x, t in zip(xs, ts, strict=True))))
     return rows
+
+
+@register("dropout")
+def bench_dropout(repeats: int) -> list[Result]:
+    """The training dropout on a quickstart FFN activation (8, 41, 35, 1024): our mask from
+    64-bit random words against one random byte per element (the previous mask) and torch's."""
+    import torch
+
+    from ..model.dropout import fast_dropout
+    from . import repeat
+
+    n = _threads()
+    x = torch.randn(8, 41, 35, 1024)
+
+    def per_byte():
+        drop = torch.empty(x.shape, dtype=torch.uint8).random_() < 26
+        return x.masked_fill(drop, 0.0) * (256.0 / 230)
+
+    runs = {"ours": lambda: fast_dropout(x, 0.1, True), "per_byte_mask": per_byte,
+            "torch": lambda: torch.nn.functional.dropout(x, 0.1, True)}
+    note = f"(8, 41, 35, 1024) float32, {n} threads"
+    return [time_result("dropout", k, repeat(f, repeats), 1000.0, "ms", note)
+            for k, f in runs.items()]

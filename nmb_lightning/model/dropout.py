@@ -5,7 +5,8 @@ an FFN's element-wise work. Here the mask comes from random bytes (keep when byt
 so the drop rate is p rounded to 1/256 (0.1 -> 0.1016) and the kept values are rescaled by the
 exact keep rate. The bytes are drawn as 64-bit words, eight at a time (the generator's cost is
 per draw, not per bit), and the scaling happens in place on the masked copy; on GPU the standard
-kernel is used. Measured on a (8, 41, 35, 1024) activation, 2 threads: 111 -> 54 ms.
+kernel is used. ``python -m nmb_lightning.bench dropout`` times it against the per-byte mask
+and torch's kernel.
 """
 
 from __future__ import annotations
