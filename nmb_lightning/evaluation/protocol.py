@@ -72,7 +72,7 @@ class Evaluator:
         self.fid_engine = fid_engine or engine
         self._chars: dict[str, _Char] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
-        self._codes: dict[str, np.ndarray] = {}  # codes of input clips, shared by methods
+        self._codes: dict[tuple[bool, str], np.ndarray] = {}  # input clips' codes, shared by methods
 
     # --- ground truth ------------------------------------------------------------------------
     def character(self, name: str) -> _Char:
@@ -100,16 +100,37 @@ class Evaluator:
                               source=spec)
 
     # --- one pair ----------------------------------------------------------------------------
-    def codes(self, subject: Subject, features: np.ndarray | None = None) -> np.ndarray:
-        """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6). An input
-        clip's codes are computed once, whichever methods score it."""
-        if features is None and subject.source in self._codes:
-            return self._codes[subject.source]
-        b = self.fid_engine.batch([subject.sample(features)])
-        z = self.fid_engine.encode(b)[0, 1:].double().cpu().numpy()
+    @property
+    def common_fid(self) -> bool:
+        """FID in another model's encoder: the evaluated model's own-encoder FID is kept beside."""
+        return self.fid_engine is not self.engine
+
+    def codes(self, subject: Subject, features: np.ndarray | None = None,
+              own: bool = False) -> np.ndarray:
+        """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6), in the
+        FID encoder (``own``: the evaluated model's). An input clip's codes are computed once,
+        whichever methods score it."""
+        engine = self.engine if own else self.fid_engine
+        key = (own, subject.source)
+        if features is None and key in self._codes:
+            return self._codes[key]
+        b = engine.batch([subject.sample(features)])
+        z = engine.encode(b)[0, 1:].double().cpu().numpy()
         if features is None:
-            self._codes[subject.source] = z
+            self._codes[key] = z
         return z
+
+    def _fid_codes(self, setting: str, ref: Subject, tgt: Subject, tl: Timeline,
+                   outputs: list[np.ndarray], own: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(generated, reference) codes of one pair: the transition windows of the outputs
+        against the real motion they should resemble."""
+        s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
+        gen = np.concatenate([self.codes(ref, f, own)[s:e] for f in outputs])
+        if setting == "retarget":
+            return gen, self.codes(tgt, own=own)
+        n = int(min(self.cfg.fid_window * self.cfg.overlap, s, tgt.n_frames))
+        return gen, np.concatenate([self.codes(tgt, own=own)[:n],
+                                    self.codes(ref, own=own)[s - n:s]])
 
     def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
         """Generate and score one pair; returns the per-pair record."""
@@ -147,16 +168,16 @@ class Evaluator:
                                             frame_time=ref.frame_time, mode=cfg.reconstruction)
                     pos = positions_of(ex.motion)
                 outputs.append((flatten_positions(pos, names), res.features[k]))
-        gen_codes = np.concatenate([self.codes(ref, f)[s:e] for _, f in outputs])
-        if setting == "retarget":
-            ref_codes = self.codes(tgt)
-        else:
-            n = int(min(cfg.fid_window * cfg.overlap, s, tgt.n_frames))
-            ref_codes = np.concatenate([self.codes(tgt)[:n], self.codes(ref)[s - n:s]])
-        return {"setting": setting, "method": method, "ref": ref.source, "tgt": tgt.source,
-                "character": ref.character.name, "transition": [s, e],
-                "samples": [o[0][s:e] for o in outputs], "gen_codes": gen_codes,
-                "ref_codes": ref_codes, "seconds": time.perf_counter() - t0}
+        feats = [f for _, f in outputs]
+        gen_codes, ref_codes = self._fid_codes(setting, ref, tgt, tl, feats, own=False)
+        rec = {"setting": setting, "method": method, "ref": ref.source, "tgt": tgt.source,
+               "character": ref.character.name, "transition": [s, e],
+               "samples": [o[0][s:e] for o in outputs], "gen_codes": gen_codes,
+               "ref_codes": ref_codes, "seconds": time.perf_counter() - t0}
+        if self.common_fid:
+            rec["gen_codes_own"], rec["ref_codes_own"] = self._fid_codes(
+                setting, ref, tgt, tl, feats, own=True)
+        return rec
 
 
 def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[str, str]],
@@ -167,6 +188,8 @@ def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[s
             ev._sources[spec.split("/")[0]].append(spec.split("/", 1)[1])
     metrics = {"fid": FID(), "proximity": Proximity(), "jerk_ratio": JerkRatio(),
                "intra_div_diff": IntraDivDiff()}
+    if ev.common_fid:  # the evaluated model's own encoder, beside the common one
+        metrics["fid_own"] = FID()
     per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     seconds = []
     for k, (r, t) in enumerate(pairs):
@@ -175,6 +198,8 @@ def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[s
         seconds.append(rec["seconds"])
         ch = ev.character(rec["character"])
         metrics["fid"].update(rec["gen_codes"], rec["ref_codes"])
+        if "fid_own" in metrics:
+            metrics["fid_own"].update(rec["gen_codes_own"], rec["ref_codes_own"])
         char_vals = per_char[rec["character"]]
         char_vals["fid"].append(metrics["fid"].last())
         pool = ev.pool(rec["character"])
@@ -208,12 +233,15 @@ def _quartiles(m: dict) -> str:
 def format_table(results: list[dict]) -> str:
     """The paper's tables: FID mean ± SE, the others mean ± std (F.6, F.7); the Jerk ratio,
     heavy-tailed, also as median [quartiles]."""
-    lines = ["| setting | method | pairs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | Jerk ratio "
-             "median [IQR] | IntraDivDiff ↓ |", "|---|---|---|---|---|---|---|---|"]
+    own = any("fid_own" in r["metrics"] for r in results)
+    lines = ["| setting | method | pairs | FID ↓ | " + ("FID own encoder ↓ | " if own else "")
+             + "Proximity ↓ | Jerk ratio ~1 | Jerk ratio median [IQR] | IntraDivDiff ↓ |",
+             "|---|---|---|---|" + ("---|" if own else "") + "---|---|---|---|"]
     for r in results:
         m = r["metrics"]
+        own_cell = (_fmt(m["fid_own"], True) if "fid_own" in m else "n/a") + " | " if own else ""
         lines.append(f"| {r['setting']} | {r['method']} | {r['pairs']} | {_fmt(m['fid'], True)} | "
-                     f"{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
+                     f"{own_cell}{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
                      f"{_quartiles(m['jerk_ratio'])} | {_fmt(m['intra_div_diff'])} |")
     return "\n".join(lines)
 

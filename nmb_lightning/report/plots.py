@@ -61,9 +61,10 @@ def training_curves(groups: list[Group], path: Path,
 
 
 def metric_bars(table: Table, path: Path) -> Path:
-    fig, axes = plt.subplots(1, len(EVAL_METRICS), figsize=(3.2 * len(EVAL_METRICS), 3.3))
+    cols = [c for c in EVAL_METRICS if any(c[0] in cells for _, cells in table.rows)]
+    fig, axes = plt.subplots(1, len(cols), figsize=(3.2 * len(cols), 3.3), squeeze=False)
     labels = [g.label for g, _ in table.rows]
-    for ax, (name, title, goal) in zip(axes, EVAL_METRICS, strict=True):
+    for ax, (name, title, goal) in zip(axes[0], cols, strict=True):
         means = [cells[name].mean if name in cells else np.nan for _, cells in table.rows]
         errs = [(cells[name].err or 0.0) if name in cells else 0.0 for _, cells in table.rows]
         x = np.arange(len(labels))

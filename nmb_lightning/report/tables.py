@@ -12,8 +12,14 @@ import numpy as np
 from .collect import REPLICATE_KEYS, Job, Sweep
 
 # (metric key in the evaluation record, column title, what "best" means)
-EVAL_METRICS = (("fid", "FID ↓", "min"), ("proximity", "Proximity ↓", "min"),
-                ("jerk_ratio", "Jerk ratio ~1", "one"), ("intra_div_diff", "IntraDivDiff ↓", "min"))
+EVAL_METRICS = (("fid", "FID ↓", "min"), ("fid_own", "FID own encoder ↓", "min"),
+                ("proximity", "Proximity ↓", "min"), ("jerk_ratio", "Jerk ratio ~1", "one"),
+                ("jerk_median", "Jerk ratio median ~1", "one"),
+                ("intra_div_diff", "IntraDivDiff ↓", "min"))
+# Reference rows: scored by the same code on the same pairs, shown under each method's table
+# (what "good" is on these pairs), never ranked against the models.
+REFERENCES = {"nla_euler": "NLA crossfade (Euler)", "nla_quaternion": "NLA crossfade (quaternion)",
+              "gt": "ground-truth windows"}
 # The paper's row names for the settings it reports.
 LABELS = {("ablation", "none"): "Full", ("ablation", "wo_rot"): "w/o Rot",
           ("ablation", "wo_vel"): "w/o Vel", ("ablation", "only_rot"): "Rot only",
@@ -42,6 +48,7 @@ class Group:
     key: tuple[tuple[str, str], ...]
     jobs: list[Job]
     label: str = ""
+    reference: str = ""  # a reference method's rows: that method, over every job of the sweep
 
     @property
     def done(self) -> list[Job]:
@@ -80,34 +87,59 @@ def _aggregate(values: list[float], spreads: list[float | None]) -> Cell:
     return Cell(float(v[0]), spreads[0], 1)
 
 
+def _metrics(r: dict) -> dict:
+    """A result's metrics, plus the Jerk ratio's median as a column of its own."""
+    m = dict(r["metrics"])
+    if "median" in m.get("jerk_ratio", {}):
+        m["jerk_median"] = {"mean": m["jerk_ratio"]["median"]}
+    return m
+
+
 def _results(job: Job) -> dict[tuple[str, str], dict]:
     """(setting, method) -> metrics of a job's evaluation record."""
-    return {(r["setting"], r["method"]): r["metrics"]
+    return {(r["setting"], r["method"]): _metrics(r)
             for r in (job.record or {}).get("results", [])}
 
 
+def _cells(jobs: list[Job], results: dict[int, dict], combo: tuple[str, str]) -> dict[str, Cell]:
+    cells: dict[str, Cell] = {}
+    for name, _, _ in EVAL_METRICS:
+        ms = [results[id(j)][combo][name] for j in jobs if name in results[id(j)].get(combo, {})]
+        if ms:
+            cells[name] = _aggregate([m["mean"] for m in ms],
+                                     [m.get("se" if name.startswith("fid") else "std")
+                                      for m in ms])
+    return cells
+
+
 def eval_tables(groups: list[Group]) -> list[Table]:
-    """One table per (setting, method) in the evaluation records, one row per group."""
+    """One table per (setting, method) in the evaluation records, one row per group; the
+    reference methods of a setting (NLA, ground truth) join each of its tables as rows over
+    all jobs instead of tables of their own."""
     results = {id(j): _results(j) for g in groups for j in g.done}
     combos = list(dict.fromkeys(c for r in results.values() for c in r))
+    methods = {s for s, m in combos if m not in REFERENCES}
     reps = max(len(g.done) for g in groups)
     err_kind = ("± std over replicates" if reps >= 2 else
                 "± over pairs as the paper: SE for FID, std for the others")
+    every = [j for g in groups for j in g.done]
     tables = []
     for combo in combos:
+        if combo[1] in REFERENCES and combo[0] in methods:
+            continue
         t = Table(*combo, err_kind=err_kind)
         for g in groups:
-            cells: dict[str, Cell] = {}
-            for name, _, _ in EVAL_METRICS:
-                ms = [results[id(j)][combo][name] for j in g.done
-                      if name in results[id(j)].get(combo, {})]
-                if ms:
-                    cells[name] = _aggregate([m["mean"] for m in ms],
-                                             [m.get("se" if name == "fid" else "std") for m in ms])
+            cells = _cells(g.done, results, combo)
             loss = [j.flat["val/loss"] for j in g.done if "val/loss" in j.flat]
             if loss:
                 cells["val/loss"] = _aggregate(loss, [None])
             t.rows.append((g, cells))
+        if combo[1] not in REFERENCES:
+            for ref, title in REFERENCES.items():
+                rc = (combo[0], ref)
+                if rc in combos:
+                    g = Group((), every, title, reference=ref)
+                    t.rows.append((g, _cells(every, results, rc)))
         tables.append(t)
     return tables
 
@@ -115,7 +147,9 @@ def eval_tables(groups: list[Group]) -> list[Table]:
 def _ranks(t: Table, name: str, goal: str) -> dict[int, int]:
     """Row index -> 1 (best) / 2 (second best) for one column."""
     scored = []
-    for i, (_, cells) in enumerate(t.rows):
+    for i, (g, cells) in enumerate(t.rows):
+        if g.reference:
+            continue
         c = cells.get(name)
         if c is not None and math.isfinite(c.mean):
             scored.append((abs(c.mean - 1.0) if goal == "one" else c.mean, i))
@@ -143,7 +177,8 @@ def markdown(t: Table) -> str:
             parts.append(f"**{s}**" if rank == 1 else f"<u>{s}</u>" if rank == 2 else s)
         n_done, n_all = len(g.done), len(g.jobs)
         jobs = f"{n_done}" if n_done == n_all else f"{n_done}/{n_all}"
-        lines.append(f"| {g.label} | {jobs} | " + " | ".join(parts) + " |")
+        lines.append(f"| {f'*{g.label}*' if g.reference else g.label} | {jobs} | "
+                     + " | ".join(parts) + " |")
     return "\n".join(lines)
 
 
@@ -151,7 +186,7 @@ def csv_rows(tables: list[Table]) -> list[dict]:
     rows = []
     for t in tables:
         for g, cells in t.rows:
-            row = {"setting": t.setting, "method": t.method, "group": g.label,
+            row = {"setting": t.setting, "method": g.reference or t.method, "group": g.label,
                    **{k: v for k, v in g.key}, "jobs_done": len(g.done), "jobs": len(g.jobs)}
             for name, c in cells.items():
                 row[f"{name}_mean"] = c.mean

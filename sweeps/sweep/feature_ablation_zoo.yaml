@@ -1,10 +1,15 @@
 # @package _global_
-# The paper's input-feature ablation (Full / w/o Rot / w/o Vel), CPU-sized on the procedural zoo:
-# a small model (H=32, L=2), 2000 steps, 2 seeds; each job then runs the in-skeleton protocol on
-# the walk->run pairs (the paper's ablation benchmark) with 20 respaced DDIM steps.
-#   python -m nmb_lightning.train -m sweep=feature_ablation_zoo
+# The paper's input-feature ablation, CPU-sized on the procedural zoo, in both readings: a
+# feature group removed from the encoder's input (w/o Rot, w/o Vel) and only that group kept (the
+# released code's modes: Rot only, Vel only), beside Full; a small model (H=32, L=2), 2000 steps,
+# 2 seeds. Each job then runs the in-skeleton protocol on the walk->run pairs (the paper's
+# ablation benchmark) with 20 DDIM steps, with the NLA crossfades and the ground-truth windows
+# as reference rows. For FIDs comparable across rows, name one fixed FID encoder (the committed
+# report uses the main job's model, `python -m nmb_lightning.train`); each job's own-encoder FID
+# is kept beside it:
+#   python -m nmb_lightning.train -m sweep=feature_ablation_zoo evaluate.fid_ckpt=<model.ckpt>
 #   python -m nmb_lightning.report <multirun dir> --name feature_ablation_zoo
-# About 45 minutes on a 2-core CPU (two jobs at a time, one thread each).
+# About 80 minutes on a 2-core CPU (10 jobs, two at a time, one thread each).
 defaults:
   - override /hydra/launcher: joblib
 
@@ -34,7 +39,7 @@ callbacks:
     every_n_train_steps: 1000
 evaluate:
   settings: [in_skel]
-  methods: [ours_ddim]
+  methods: [ours_ddim, nla_euler, nla_quaternion, gt]
   steps: 20
   pairs: {category: walk_run}
   probes: true
@@ -45,5 +50,5 @@ hydra:
     n_jobs: 2
   sweeper:
     params:
-      +ablation: none,wo_rot,wo_vel
+      +ablation: none,wo_rot,wo_vel,only_rot,only_vel
       seed: 1,2

@@ -129,6 +129,10 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
     for key in ("proximity", "jerk_ratio", "intra_div_diff"):
         assert fixed[key]["mean"] == own[key]["mean"], key
     assert abs(fixed["fid"]["mean"] - own["fid"]["mean"]) > 1e-6
+    # the evaluated model's own-encoder FID is kept beside the common one, and is the same
+    # figure an own-encoder evaluation gives
+    assert "fid_own" not in own
+    assert fixed["fid_own"]["mean"] == pytest.approx(own["fid"]["mean"], rel=1e-9)
 
 
 def test_committed_evaluation_tables_rebuild_from_their_records():

@@ -39,8 +39,8 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
     sweep = tmp_path / "sweep"
     run("-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}", *tiny(tiny_run["data_dir"]),
         "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=1",
-        "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:true,"
-        "groundtruth:false,pairs:{n_per_skel:1,limit:2}}",
+        "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim,nla_euler,gt],probes:true,"
+        f"groundtruth:false,pairs:{{n_per_skel:1,limit:2}},fid_ckpt:'{tiny_run['ckpt']}'}}",
         "+ablation=none,wo_rot", "seed=1,2")
     jobs = sorted(p.name for p in sweep.iterdir() if p.is_dir())
     assert jobs == ["0", "1", "2", "3"]  # one directory per job
@@ -54,18 +54,27 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
     assert "wrote" in res.stdout
     md = (out / "abl.md").read_text()
     table = md[md.index("## in_skel / ours_ddim"):].split("\n\n")[1].splitlines()
-    assert table[0].startswith("| setting | jobs | FID ↓ | Proximity ↓ | Jerk ratio ~1 | "
-                               "IntraDivDiff ↓ | val/loss ↓ |")
-    rows = {r.split("|")[1].strip(): r for r in table[2:]}
-    assert set(rows) == {"Full", "w/o Rot"}  # seeds are averaged, not rows
-    for r in rows.values():
-        cells = [c.strip() for c in r.strip("|").split("|")]
-        assert cells[1] == "2" and all("±" in c for c in cells[2:6])  # mean ± std of 2 seeds
+    assert table[0] == ("| setting | jobs | FID ↓ | FID own encoder ↓ | Proximity ↓ | "
+                        "Jerk ratio ~1 | Jerk ratio median ~1 | IntraDivDiff ↓ | val/loss ↓ |")
+    rows = {r.split("|")[1].strip(): [c.strip() for c in r.strip("|").split("|")]
+            for r in table[2:]}
+    # seeds are averaged, not rows; the reference methods are rows over all jobs, not tables
+    assert list(rows) == ["Full", "w/o Rot", "*NLA crossfade (Euler)*", "*ground-truth windows*"]
+    assert "## in_skel / nla_euler" not in md and "## in_skel / gt" not in md
+    for name in ("Full", "w/o Rot"):
+        cells = rows[name]
+        assert cells[1] == "2" and all("±" in c for c in cells[2:8])  # mean ± std of 2 seeds
+    for name in ("*NLA crossfade (Euler)*", "*ground-truth windows*"):
+        cells = rows[name]
+        # one FID encoder for every job: a reference method scores the same in all four
+        assert cells[1] == "4" and cells[2].endswith("± 0.000") and "**" not in "".join(cells)
+        assert cells[3] != cells[2]  # the own-encoder FIDs differ between the jobs' models
     assert md.count("**") >= 2  # a best value is marked in each column that differs
     with (out / "abl.csv").open() as f:
         data = list(csv.DictReader(f))
-    assert {d["ablation"] for d in data} == {"none", "wo_rot"}
-    assert all(int(d["fid_n"]) == 2 for d in data)
+    assert [d["ablation"] for d in data] == ["none", "wo_rot", "", ""]
+    assert [int(d["fid_n"]) for d in data] == [2, 2, 4, 4]
+    assert [d["method"] for d in data] == ["ours_ddim", "ours_ddim", "nla_euler", "gt"]
     for png in ("training_curves.png", "metrics_in_skel_ours_ddim.png", "probes.png",
                 "tsne_0.png", "tsne_1.png", "blend_strip.png"):
         assert (out / "abl" / png).stat().st_size > 1000, png
