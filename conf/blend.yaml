@@ -7,6 +7,8 @@ defaults:
 ckpt_path: ???
 ref: ???
 tgt: ???
+cache_dir: null          # the dataset cache for cached clips (null: the training cache, if it is
+                         # still there); BVH files need only the checkpoint
 ref_range: null          # [start, stop) feature frames of the reference (null: all)
 tgt_range: null          # same for the target
 overlap: 30              # transition frames

@@ -4,6 +4,7 @@ different skeletons) or retarget one, into a BVH that opens in Blender, with a G
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
@@ -23,6 +24,8 @@ def blend(cfg: DictConfig) -> dict:
                       repetitions=int(cfg.repetitions), reconstruction=cfg.reconstruction,
                       refine_steps=int(cfg.refine_steps), space=cfg.space, face_joints=faces,
                       gif=bool(cfg.gif), mp4=bool(cfg.mp4), device=cfg.device,
+                      cache_dir=cfg.get("cache_dir"),
+                      side_cache_root=Path(cfg.paths.data_dir) / "cache" / "adhoc",
                       ref_range=_range(cfg.ref_range), tgt_range=_range(cfg.tgt_range),
                       engine=make_engine(model, cfg.device, cfg.get("spacing", "ddim")))
     print("\n".join(summary_lines(out)))

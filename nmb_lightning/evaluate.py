@@ -19,7 +19,6 @@ from .cli import CONFIG_DIR, set_threads
 
 def evaluate(cfg: DictConfig) -> dict:
     from .blending import Schedule, load_checkpoint, make_engine
-    from .blending.subjects import open_model_cache
     from .evaluation import (
         METHODS,
         SETTINGS,
@@ -38,7 +37,7 @@ def evaluate(cfg: DictConfig) -> dict:
             raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
     spacing = cfg.get("spacing", "ddim")
-    cache = open_model_cache(Path(cfg.cache_dir) if cfg.cache_dir else model.cache_dir)
+    cache = model.open_cache(cfg.cache_dir, required=True)
     anytop = None
     if cfg.anytop_ckpt:
         anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device,
@@ -91,15 +90,14 @@ def evaluate(cfg: DictConfig) -> dict:
 
         record["probes"] = latent_probes(ev.engine, cache, out / "latent_tsne.png")
         table += "\n\n" + format_probes(record["probes"])
-    gt_index = Path(cache.manifest.get("raw_dir", "")) / "ground_truth" / "index.json"
-    if cfg.groundtruth and gt_index.exists():  # the zoo: errors against exact references
-        from .blending.groundtruth import evaluate as gt_evaluate
-        from .blending.groundtruth import table as gt_table
+    from .blending import groundtruth
 
-        record["groundtruth"] = gt_evaluate(cfg.ckpt_path, int(cfg.steps), int(cfg.seed),
-                                            limit=cfg.pairs.limit,
-                                            spacing=spacing)
-        table += "\n\nZoo ground truth (canonical units):\n" + gt_table(record["groundtruth"])
+    if cfg.groundtruth and groundtruth.ground_truth_index(cache):  # the zoo: exact references
+        record["groundtruth"] = groundtruth.evaluate(
+            model, cache, steps=int(cfg.steps), seed=int(cfg.seed), limit=cfg.pairs.limit,
+            spacing=spacing, device=cfg.device)
+        table += ("\n\nZoo ground truth (canonical units):\n"
+                  + groundtruth.table(record["groundtruth"]))
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")
     print(table)

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import hydra
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from .cli import CONFIG_DIR, set_threads
+
+if TYPE_CHECKING:
+    from .model.inference_config import InferenceConfig
 
 os.environ.setdefault("WANDB_MODE", "offline")  # no account needed; `wandb sync` later
 
@@ -23,20 +27,29 @@ def _instantiate_all(cfg: DictConfig | None) -> list:
     return [instantiate(c) for c in (cfg or {}).values() if c is not None and "_target_" in c]
 
 
-def inference_config(cfg: DictConfig, datamodule) -> dict:
-    """What a checkpoint must carry so blending and evaluation can rebuild the model alone."""
+def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
+    """What a checkpoint must carry so blending and evaluation can rebuild the model alone,
+    the trained characters' normalisation included (a raw BVH of one of them blends without
+    the training cache)."""
     from . import __version__
+    from .model.inference_config import CharacterStats, InferenceConfig
 
     net = OmegaConf.to_container(cfg.model.net, resolve=True)
     net.pop("_target_", None)
     data = OmegaConf.to_container(cfg.data, resolve=True)
-    return {"code_version": __version__, "net": net,
-            "diffusion_steps": int(cfg.model.diffusion_steps),
-            "cache_dir": str(datamodule.cache_dir), "embedder": data.get("embedder", "minilm"),
-            "temporal_window": int(data.get("temporal_window", 31)),
-            "tpose_row": data.get("tpose_row", "self"),
-            "max_joints": int(data.get("max_joints", 143)),
-            "data_dir": str(datamodule.data_dir)}
+    chars = {name: CharacterStats(tuple(rec.joint_names),
+                                  tuple(int(p) for p in rec.arrays["parents"]),
+                                  rec.arrays["mean"], rec.arrays["std"])
+             for name, rec in datamodule.cache.characters.items()}
+    defaults = InferenceConfig(net={})
+    return InferenceConfig(
+        net=net, diffusion_steps=int(cfg.model.diffusion_steps),
+        embedder=data.get("embedder", defaults.embedder),
+        temporal_window=int(data.get("temporal_window", defaults.temporal_window)),
+        tpose_row=data.get("tpose_row", defaults.tpose_row),
+        max_joints=int(data.get("max_joints", defaults.max_joints)),
+        cache_dir=str(datamodule.cache_dir), data_dir=str(datamodule.data_dir),
+        code_version=__version__, characters=chars)
 
 
 def train(cfg: DictConfig) -> dict[str, float]:

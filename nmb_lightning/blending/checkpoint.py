@@ -7,7 +7,9 @@ from pathlib import Path
 
 import torch
 
+from ..data.cache import CacheError, MotionCache, open_cache
 from ..model import MotionAutoencoder, build_model
+from ..model.inference_config import InferenceConfig
 
 
 class CheckpointError(ValueError):
@@ -16,26 +18,33 @@ class CheckpointError(ValueError):
 
 @dataclass
 class LoadedModel:
-    """The network in eval mode plus what inference needs to know about its training."""
+    """The network in eval mode plus the checkpoint's inference contract."""
 
     net: MotionAutoencoder
-    config: dict
+    config: InferenceConfig
     path: Path
 
     @property
-    def cache_dir(self) -> Path:
-        if not self.config.get("cache_dir"):
-            raise CheckpointError(f"{self.path}: the checkpoint records no dataset cache (a "
-                                  "converted reference checkpoint: convert with --cache-dir)")
-        return Path(self.config["cache_dir"])
-
-    @property
     def max_joints(self) -> int:
-        return int(self.config.get("max_joints", 143))
+        return self.config.max_joints
 
-    @property
-    def is_nmb(self) -> bool:
-        return self.net.encoder is not None
+    def open_cache(self, override: str | Path | None = None, *, required: bool = False
+                   ) -> MotionCache | None:
+        """The dataset cache: ``override``, else the training cache where the checkpoint says
+        it was. None when that is gone and the checkpoint can do without it (it carries its
+        characters' statistics); ``required`` (cached clips, evaluation) makes that an error."""
+        where = override or self.config.cache_dir
+        if where is not None and (override or Path(where).exists()):
+            try:
+                return open_cache(Path(where).expanduser())
+            except CacheError as exc:
+                raise CacheError(f"the dataset cache cannot be used: {exc}") from None
+        if required or not self.config.characters:
+            said = (f"its training cache {where} is not on this machine" if where else
+                    "it records no dataset cache")
+            raise CheckpointError(f"{self.path}: {said}; pass cache_dir=<a cache of its "
+                                  "dataset>" + ("" if required else " or BVH files"))
+        return None
 
 
 def _config_from_run(path: Path) -> dict:
@@ -50,12 +59,12 @@ def _config_from_run(path: Path) -> dict:
             data = cfg.data
             cache = data.get("cache_dir") or str(Path(str(data.data_dir)) / "cache" / (
                 "zoo" if data.raw_dir == "zoo" else Path(str(data.raw_dir)).name))
-            return {"net": net, "diffusion_steps": int(cfg.model.diffusion_steps),
-                    "cache_dir": cache, "embedder": data.get("embedder", "minilm"),
-                    "temporal_window": int(data.get("temporal_window", 31)),
-                    "tpose_row": data.get("tpose_row", "self"),
-                    "max_joints": int(data.get("max_joints", 143)),
-                    "data_dir": str(data.data_dir)}
+            return {k: v for k, v in {
+                "net": net, "diffusion_steps": int(cfg.model.diffusion_steps),
+                "cache_dir": cache, "embedder": data.get("embedder"),
+                "temporal_window": data.get("temporal_window"),
+                "tpose_row": data.get("tpose_row"), "max_joints": data.get("max_joints"),
+                "data_dir": str(data.data_dir)}.items() if v is not None}
     raise CheckpointError(f"{path}: the checkpoint carries no model config and no config.yaml "
                           "was found beside its run; it was not written by nmb_lightning.train")
 
@@ -67,14 +76,14 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> Loa
         raise CheckpointError(f"{path}: no such checkpoint (pass ckpt_path=<run>/checkpoints/"
                               "last.ckpt)")
     try:
-        ckpt = torch.load(path, map_location=device, weights_only=True)
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # a truncated or foreign file: say so in one line
         raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: "
                               f"{str(exc).splitlines()[0][:120]})") from None
     if "state_dict" not in ckpt:
         raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
-    config = ckpt.get("nmb") or _config_from_run(path)
-    net = build_model(**config["net"])
+    config = InferenceConfig.from_dict(ckpt.get("nmb") or _config_from_run(path))
+    net = build_model(**config.net)
     state = {}
     for k, v in ckpt["state_dict"].items():
         if k.startswith("net."):

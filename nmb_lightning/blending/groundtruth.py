@@ -21,13 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data.cache import MotionCache
 from ..metrics.functional import joint_errors
 from ..motion import read_clip
 from ..motion.kinematics import global_rotations
 from ..motion.reconstruct import MODES, reconstruct
-from .checkpoint import load_checkpoint
+from .checkpoint import LoadedModel, load_checkpoint
 from .pipeline import make_engine
-from .subjects import character_data, open_model_cache, subject_from_raw
+from .subjects import character_data, subject_from_raw
 
 
 def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndarray) -> float:
@@ -42,14 +43,25 @@ def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndar
     return float(np.degrees(np.arccos(cos)).mean())
 
 
-def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None = None,
-             zoo_dir: str | Path | None = None, spacing: str = "ddim") -> dict:
-    model = load_checkpoint(ckpt)
-    cache = open_model_cache(model.cache_dir)
-    raw = Path(zoo_dir or cache.manifest["raw_dir"])
-    index = json.loads((raw / "ground_truth" / "index.json").read_text())
+def ground_truth_index(cache: MotionCache, zoo_dir: str | Path | None = None) -> Path | None:
+    """The zoo's ground-truth index for a cache built from the zoo; None for other data."""
+    path = Path(zoo_dir or cache.manifest.get("raw_dir", "")) / "ground_truth" / "index.json"
+    return path if path.is_file() else None
+
+
+def evaluate(model: LoadedModel, cache: MotionCache, *, steps: int = 20, seed: int = 0,
+             limit: int | None = None, zoo_dir: str | Path | None = None,
+             spacing: str = "ddim", device: str = "cpu") -> dict:
+    """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
+    conditions)."""
+    index_path = ground_truth_index(cache, zoo_dir)
+    if index_path is None:
+        raise FileNotFoundError(f"{cache.root}: not a zoo cache (no ground_truth/index.json "
+                                "beside its raw data)")
+    raw = index_path.parent.parent
+    index = json.loads(index_path.read_text())
     tables = (str(raw / "face_joints.tsv"),)
-    engine = make_engine(model, spacing=spacing)
+    engine = make_engine(model, device, spacing)
     rows = []
     for entry in index["entries"][:limit]:
         t0 = time.perf_counter()
@@ -90,7 +102,7 @@ def evaluate(ckpt: str | Path, steps: int = 20, seed: int = 0, limit: int | None
             keys = ("rr", "world", "self", "rot", "exact", "exact_rot")
             summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys}
                              for m in MODES}
-    return {"checkpoint": str(ckpt), "steps": steps, "spacing": spacing, "seed": seed,
+    return {"checkpoint": str(model.path), "steps": steps, "spacing": spacing, "seed": seed,
             "rows": rows, "summary": summary}
 
 
@@ -145,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="which of the 100 steps a shorter chain keeps (default: the reference's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--cache-dir", default=None, help="the zoo cache (default: the training one)")
+    p.add_argument("--device", default="cpu")
     p.add_argument("--out", type=Path, default=None)
     p.add_argument("--render", type=Path, nargs="+", default=None,
                    help="saved --out JSON files to render instead of running")
@@ -166,7 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     def task() -> int:
         from ..sweeps.jobs import provenance
 
-        res = evaluate(a.ckpt, a.steps, a.seed, a.limit, spacing=a.spacing)
+        model = load_checkpoint(a.ckpt, a.device)
+        res = evaluate(model, model.open_cache(a.cache_dir, required=True), steps=a.steps,
+                       seed=a.seed, limit=a.limit, spacing=a.spacing, device=a.device)
         res.update(provenance("nmb_lightning.blending.groundtruth", argv))
         print(table(res))
         if a.out:

@@ -12,7 +12,7 @@ from .checkpoint import LoadedModel
 from .engine import BlendEngine, BlendResult
 from .export import Exported, features_to_motion, write_outputs
 from .schedules import Schedule
-from .subjects import Subject, crop, load_subject, open_model_cache
+from .subjects import Subject, cache_stats, crop, load_subject
 
 
 @dataclass
@@ -43,10 +43,26 @@ class BlendOutputs:
 
 def make_engine(model: LoadedModel, device: str = "cpu", spacing: str = "ddim") -> BlendEngine:
     c = model.config
-    return BlendEngine(model.net, diffusion_steps=int(c.get("diffusion_steps", 100)),
-                       temporal_window=int(c.get("temporal_window", 31)),
-                       tpose_row=c.get("tpose_row", "self"), max_joints=model.max_joints,
-                       device=device, spacing=spacing)
+    return BlendEngine(model.net, diffusion_steps=c.diffusion_steps,
+                       temporal_window=c.temporal_window, tpose_row=c.tpose_row,
+                       max_joints=c.max_joints, device=device, spacing=spacing)
+
+
+def load_subjects(model: LoadedModel, specs: list[str], *, cache_dir: str | Path | None = None,
+                  side_cache_root: str | Path | None = None,
+                  face_joints: list[str] | None = None) -> list[Subject]:
+    """Clip references resolved for this model: cached clips need its dataset cache
+    (``cache_dir`` or where training left it); BVH files need only the checkpoint, whose
+    trained characters keep their training normalisation."""
+    cache = model.open_cache(cache_dir)
+    trained = model.config.characters or (cache_stats(cache) if cache is not None else {})
+    if side_cache_root is None:  # prepared BVH folders: beside the data, else the outputs
+        data = Path(model.config.data_dir) if model.config.data_dir else None
+        side_cache_root = (data if data is not None and data.is_dir() else Path(
+            "outputs")) / "cache" / "adhoc"
+    return [load_subject(s, cache, side_cache_root=Path(side_cache_root), trained=trained,
+                         face_joints=face_joints, embedder=model.config.embedder)
+            for s in specs]
 
 
 def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_dir: str | Path,
@@ -55,24 +71,21 @@ def blend_clips(model: LoadedModel, ref: str | Subject, tgt: str | Subject, out_
                 seed: int = 0, repetitions: int = 1, reconstruction: str = "hybrid",
                 refine_steps: int = 0, space: str = "canonical",
                 face_joints: list[str] | None = None, gif: bool = True, mp4: bool = False,
-                side_cache_root: str | Path | None = None, device: str = "cpu",
-                ref_range: list[int] | None = None, tgt_range: list[int] | None = None,
+                side_cache_root: str | Path | None = None, cache_dir: str | Path | None = None,
+                device: str = "cpu", ref_range: list[int] | None = None,
+                tgt_range: list[int] | None = None,
                 engine: BlendEngine | None = None) -> BlendOutputs:
     """Blend (or retarget) and write ``blend[_rK].bvh/.npy/.zones.json`` and ``blend.gif``."""
     out_dir = Path(out_dir)
     t_all = time.perf_counter()
-    if isinstance(ref, str) or isinstance(tgt, str):
-        cache = open_model_cache(model.cache_dir)
-        side = Path(side_cache_root) if side_cache_root else Path(
-            model.config.get("data_dir", out_dir)) / "cache" / "adhoc"
-        kw = dict(side_cache_root=side, face_joints=face_joints,
-                  embedder=model.config.get("embedder", "minilm"))
-        t0 = time.perf_counter()
-        ref = load_subject(ref, cache, **kw) if isinstance(ref, str) else ref
-        tgt = load_subject(tgt, cache, **kw) if isinstance(tgt, str) else tgt
-        t_load = time.perf_counter() - t0
-    else:
-        t_load = 0.0
+    t0 = time.perf_counter()
+    specs = [s for s in (ref, tgt) if isinstance(s, str)]
+    if specs:
+        loaded = iter(load_subjects(model, specs, cache_dir=cache_dir,
+                                    side_cache_root=side_cache_root, face_joints=face_joints))
+        ref = next(loaded) if isinstance(ref, str) else ref
+        tgt = next(loaded) if isinstance(tgt, str) else tgt
+    t_load = time.perf_counter() - t0
     ref, tgt = crop(ref, ref_range), crop(tgt, tgt_range)
     engine = engine or make_engine(model, device)
     result = engine.blend(ref, tgt, overlap=overlap, schedule=schedule, mode=mode,

@@ -9,13 +9,15 @@ on the fly into a side cache, e.g. an unseen human), or is only a character's re
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..data.cache import CacheError, CharacterRecord, MotionCache, open_cache
+from ..data.cache import CharacterRecord, MotionCache, open_cache
 from ..data.stats import normalize
+from ..model.inference_config import CharacterStats, trained_stats
 
 REST_ONLY_FRAMES = 2
 
@@ -84,17 +86,22 @@ class SubjectError(ValueError):
     """A clip reference that names nothing usable."""
 
 
-def character_data(cache: MotionCache, name: str, stats_from: MotionCache | None = None
-                   ) -> CharacterData:
+def character_data(cache: MotionCache, name: str,
+                   trained: Mapping[str, CharacterStats] | None = None) -> CharacterData:
+    """A cached character's conditions; ``trained``: the model's characters, whose
+    normalisation wins for the same skeleton (a side cache of a trained character's BVH)."""
     rec = cache.characters[name]
-    src = rec
-    if stats_from is not None and name in stats_from.characters:
-        other = stats_from.characters[name]
-        if other.joint_names == rec.joint_names:
-            src = other  # the normalisation the model was trained with
-    return CharacterData(name, rec, cache.name_embeddings(name),
-                         src.arrays["mean"].astype(np.float32),
-                         src.arrays["std"].astype(np.float32))
+    stats = trained_stats(trained or {}, name, rec.joint_names, rec.arrays["parents"])
+    mean, std = (stats.mean, stats.std) if stats else (rec.arrays["mean"], rec.arrays["std"])
+    return CharacterData(name, rec, cache.name_embeddings(name), mean.astype(np.float32),
+                         std.astype(np.float32))
+
+
+def cache_stats(cache: MotionCache) -> dict[str, CharacterStats]:
+    """A cache's characters as training statistics (checkpoints that do not carry theirs)."""
+    return {n: CharacterStats(tuple(r.joint_names), tuple(int(p) for p in r.arrays["parents"]),
+                              r.arrays["mean"], r.arrays["std"])
+            for n, r in cache.characters.items()}
 
 
 def cached_subject(cache: MotionCache, character: str, stem: str, *,
@@ -118,9 +125,20 @@ def find_cached_clip(cache: MotionCache, spec: str) -> tuple[str, str] | None:
     return hits[0] if len(hits) == 1 else None
 
 
-def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
+def load_subject(spec: str, cache: MotionCache | None, *, side_cache_root: Path,
+                 trained: Mapping[str, CharacterStats] | None = None,
                  face_joints: list[str] | None = None, embedder: str = "minilm") -> Subject:
-    """Resolve a clip reference (see the module docstring)."""
+    """Resolve a clip reference (see the module docstring). ``cache`` None: no dataset cache
+    at hand, only BVH files resolve; ``trained``: the model's characters (their
+    normalisation), default the cache's."""
+    if trained is None:
+        trained = cache_stats(cache) if cache is not None else {}
+    path = Path(spec).expanduser()
+    if cache is None:
+        if path.suffix.lower() == ".bvh" or path.exists():
+            return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
+        raise SubjectError(f"{spec}: not a BVH file, and no dataset cache is at hand for cached "
+                           "clips or characters (pass cache_dir=<the training cache>)")
     hit = find_cached_clip(cache, spec)
     if hit is not None:
         return cached_subject(cache, *hit)
@@ -130,15 +148,14 @@ def load_subject(spec: str, cache: MotionCache, *, side_cache_root: Path,
                          REST_ONLY_FRAMES, axis=0)
         ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
         return Subject(data, rest, None, ft, f"{spec} rest pose")
-    path = Path(spec).expanduser()
     if path.suffix.lower() == ".bvh" or path.exists():
-        return _subject_from_bvh(path, cache, side_cache_root, face_joints, embedder)
+        return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
     names = ", ".join(sorted(cache.characters)[:8])
     raise SubjectError(f"{spec}: not a BVH file, a cached clip (Character/stem) or a character "
                        f"of {cache.root} (e.g. {names})")
 
 
-def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
+def _subject_from_bvh(path: Path, trained: Mapping[str, CharacterStats], side_root: Path,
                       face_joints: list[str] | None, embedder: str) -> Subject:
     if path.is_dir():
         raise SubjectError(f"{path}: is a directory, not a BVH file")
@@ -154,7 +171,8 @@ def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
         same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
     if same:
         try:
-            return _prepared(path, folder, folder.name, cache, side_root, face_joints, embedder)
+            return _prepared(path, folder, folder.name, trained, side_root, face_joints,
+                             embedder)
         except _OtherSkeleton:
             pass
     # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
@@ -165,7 +183,7 @@ def _subject_from_bvh(path: Path, cache: MotionCache, side_root: Path,
     link = alone / path.name
     if not link.exists():
         link.symlink_to(path.resolve())
-    return _prepared(link, alone, path.stem, cache, side_root, face_joints, embedder,
+    return _prepared(link, alone, path.stem, trained, side_root, face_joints, embedder,
                      shown=path)
 
 
@@ -173,9 +191,9 @@ class _OtherSkeleton(Exception):
     pass
 
 
-def _prepared(path: Path, folder: Path, name: str, cache: MotionCache, side_root: Path,
-              face_joints: list[str] | None, embedder: str, shown: Path | None = None
-              ) -> Subject:
+def _prepared(path: Path, folder: Path, name: str, trained: Mapping[str, CharacterStats],
+              side_root: Path, face_joints: list[str] | None, embedder: str,
+              shown: Path | None = None) -> Subject:
     from ..data.preprocess import preprocess
 
     shown = shown or path
@@ -192,7 +210,7 @@ def _prepared(path: Path, folder: Path, name: str, cache: MotionCache, side_root
     if name not in side_cache.characters:
         why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
         raise SubjectError(f"{shown}: cannot be prepared ({why})")
-    data = character_data(side_cache, name, stats_from=cache)
+    data = character_data(side_cache, name, trained)
     sub = subject_from_raw(path, data, folder, face_joints=face_joints)
     sub.source = str(shown)
     return sub
@@ -230,10 +248,3 @@ def crop(subject: Subject, frames: list[int] | tuple[int, int] | None) -> Subjec
                            f"{subject.n_frames} frames")
     return Subject(subject.character, subject.features[start:stop], subject.clip,
                    subject.frame_time, f"{subject.source}[{start}:{stop}]", subject.extra)
-
-
-def open_model_cache(cache_dir: Path) -> MotionCache:
-    try:
-        return open_cache(cache_dir)
-    except CacheError as exc:
-        raise CacheError(f"the checkpoint's training cache cannot be used: {exc}") from None

@@ -72,7 +72,8 @@ class Evaluator:
         self.fid_engine = fid_engine or engine
         self._chars: dict[str, _Char] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
-        self._codes: dict[tuple[bool, str], np.ndarray] = {}  # input clips' codes, shared by methods
+        # input clips' codes, shared by methods: (own encoder?, source) -> (T, d)
+        self._codes: dict[tuple[bool, str], np.ndarray] = {}
 
     # --- ground truth ------------------------------------------------------------------------
     def character(self, name: str) -> _Char:

@@ -10,6 +10,7 @@ import torch
 from ..data.collate import MotionBatch
 from ..diffusion import NoiseSchedule, diffusion_loss
 from ..model import MotionAutoencoder
+from ..model.inference_config import InferenceConfig
 
 
 def _rng_states() -> dict:
@@ -56,9 +57,9 @@ class NMBLitModule(L.LightningModule):
         self.net = torch.compile(net) if compile else net
         self.schedule = NoiseSchedule.cosine(diffusion_steps)
         self.lambda_rot = lambda_rot
-        # What inference needs to rebuild the network and find its data (set by train.py):
-        # plain data, saved in every checkpoint under "nmb".
-        self.inference_config: dict | None = None
+        # What inference needs to rebuild the network alone (set by train.py), saved in every
+        # checkpoint under "nmb" as plain data.
+        self.inference_config: InferenceConfig | None = None
 
     def _loss(self, batch: MotionBatch, generator: torch.Generator | None = None
               ) -> dict[str, torch.Tensor]:
@@ -113,12 +114,13 @@ class NMBLitModule(L.LightningModule):
         # resumed run continue exactly as an uninterrupted one would.
         checkpoint["rng_states"] = _rng_states()
         if self.inference_config is not None:
-            checkpoint["nmb"] = self.inference_config
+            checkpoint["nmb"] = self.inference_config.to_dict()
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         if "rng_states" in checkpoint:
             _set_rng_states(checkpoint["rng_states"])
-        self.inference_config = checkpoint.get("nmb", self.inference_config)
+        if checkpoint.get("nmb") is not None:
+            self.inference_config = InferenceConfig.from_dict(checkpoint["nmb"])
 
     def configure_optimizers(self):
         opt = self.optimizer_factory(params=self.parameters())

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from nmb_lightning.blending import Schedule, Timeline
-from nmb_lightning.blending.subjects import open_model_cache
 from nmb_lightning.evaluation import category, crossfade, make_pairs, read_pairs, write_pairs
 from nmb_lightning.evaluation.protocol import EvalConfig, Evaluator
 
@@ -25,7 +24,7 @@ def test_categories_from_file_names():
 
 
 def test_pairs_are_deterministic_and_round_trip(tiny_model, tmp_path):
-    cache = open_model_cache(tiny_model.cache_dir)
+    cache = tiny_model.open_cache(required=True)
     a = make_pairs(cache, "in_skel", "all_all", 2, seed=42)
     assert a == make_pairs(cache, "in_skel", "all_all", 2, seed=42)
     assert all(r.split("/")[0] == t.split("/")[0] and r != t for r, t in a)
@@ -39,7 +38,7 @@ def test_pairs_are_deterministic_and_round_trip(tiny_model, tmp_path):
 
 
 def test_crossfade_keeps_the_pure_zones(tiny_model):
-    cache = open_model_cache(tiny_model.cache_dir)
+    cache = tiny_model.open_cache(required=True)
     ev = Evaluator(__import__("nmb_lightning.blending", fromlist=["make_engine"]).make_engine(
         tiny_model), cache, EvalConfig(steps=2))
     ref, tgt = ev.subject("Wolf/Wolf___Walk_0"), ev.subject("Wolf/Wolf___Run_0")
@@ -118,9 +117,9 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
     from nmb_lightning.evaluation import evaluate_pairs
     from nmb_lightning.model import build_model
 
-    cache = open_model_cache(tiny_model.cache_dir)
+    cache = tiny_model.open_cache(required=True)
     torch.manual_seed(123)
-    other = BlendEngine(build_model(**tiny_model.config["net"]))
+    other = BlendEngine(build_model(**tiny_model.config.net))
     pairs = [("Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0")]
     own = evaluate_pairs(Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2)),
                          "in_skel", "nla_euler", pairs)["metrics"]

@@ -129,9 +129,9 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     want = golden.net()
     for k, v in want.state_dict().items():
         assert torch.equal(loaded.net.state_dict()[k], v), k
-    assert loaded.config["net"]["name_dim"] == 768
-    with pytest.raises(CheckpointError, match="records no dataset cache.*--cache-dir"):
-        _ = loaded.cache_dir
+    assert loaded.config.net["name_dim"] == 768 and loaded.config.source
+    with pytest.raises(CheckpointError, match="records no dataset cache; pass cache_dir="):
+        loaded.open_cache()
     # a file that is not a state dict: one line, exit code 2, nothing written
     bad = tmp_path / "notes.pt"
     bad.write_text("not a checkpoint")
