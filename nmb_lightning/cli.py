@@ -9,13 +9,16 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+# conf/ at the repository's top level is what users edit; the package reaches it through the
+# link nmb_lightning/conf, which an installed wheel holds as a real folder.
+CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")
 
-# Our Hydra plugins (sweeps search path, Optuna sweeper) live in a portion of the hydra_plugins
-# namespace inside this package; Hydra scans that namespace when an entry point starts.
-_PLUGINS = str(Path(__file__).resolve().parent / "_plugins")
-if _PLUGINS not in sys.path:
-    sys.path.append(_PLUGINS)
+# Our Hydra plugins (sweeps search path, Optuna sweeper) are a portion of the hydra_plugins
+# namespace, which Hydra scans when an entry point starts. A wheel installs it at the top level;
+# a source checkout (editable install) keeps it in _plugins, put on the path here.
+_PLUGINS = Path(__file__).resolve().parent / "_plugins"
+if _PLUGINS.is_dir() and str(_PLUGINS) not in sys.path:
+    sys.path.append(str(_PLUGINS))
 
 if not OmegaConf.has_resolver("basename"):
     OmegaConf.register_new_resolver("basename", lambda p: Path(str(p)).name or "data")

@@ -1,14 +1,18 @@
-"""Adds the repository's ``sweeps/`` folder to Hydra's config search path, so the named sweeps
-(``sweep=<name>``) and Optuna studies (``hparams_search=<name>``) compose like any config group."""
+"""Adds the named sweeps (the repository's ``sweeps/``, shipped in the package as
+``nmb_lightning/sweep_configs``) to Hydra's config search path, so ``sweep=<name>`` and
+``hparams_search=<name>`` compose like any config group."""
 
 from __future__ import annotations
 
+from importlib.util import find_spec
 from pathlib import Path
 
 from hydra.core.config_search_path import ConfigSearchPath
 from hydra.plugins.search_path_plugin import SearchPathPlugin
 
-SWEEPS_DIR = Path(__file__).resolve().parents[4] / "sweeps"
+_SPEC = find_spec("nmb_lightning")  # found, not imported: the plugin scan stays cheap
+SWEEPS_DIR = (Path(_SPEC.origin).resolve().parent / "sweep_configs" if _SPEC and _SPEC.origin
+              else Path("/nonexistent"))
 
 
 class NMBSweepsSearchPath(SearchPathPlugin):
