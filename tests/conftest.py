@@ -67,6 +67,20 @@ def small_bvh() -> str:
     return SMALL_BVH
 
 
+# --- the generated zoo: data every checkout has ---------------------------------------------
+@pytest.fixture(scope="session")
+def zoo_cache(tmp_path_factory) -> Path:
+    """The procedural zoo, preprocessed with zero name embeddings (mixed topologies, 14
+    characters): what training and data tests run on where ../shared/data is absent too."""
+    from nmb_lightning.data.preprocess import preprocess
+    from nmb_lightning.data.zoo import ensure_zoo
+
+    root = tmp_path_factory.mktemp("zoo")
+    out = root / "cache"
+    preprocess(ensure_zoo(root), out, embedder="zeros", progress=False)
+    return out
+
+
 # --- a tiny trained checkpoint, shared by blending and evaluation tests -------------------
 def _train_tiny(root: Path, run: Path, *extra: str) -> Path:
     env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -58,7 +56,6 @@ SUBSETS = ("all", "bipeds", "quadrupeds", "flying", "millipeds", "snakes", "fish
            "millipeds_snakes")
 DATASET_FACE_TABLE = "face_joints.tsv"
 DATASET_GROUP_TABLE = "characters.tsv"
-_KILL_ENV = "NMB_DEBUG_KILL_AFTER_WRITES"  # test hook: SIGKILL self after N clip writes
 
 
 class PreprocessError(RuntimeError):
@@ -266,7 +263,6 @@ def process_character(job: _Job) -> CharacterResult:
                 save_npy(cdir / "clips" / f"{stem}.npy", x.astype(np.float32))
                 if job.keep_bvh:
                     save_bvh(canon, cdir / "clips" / f"{stem}.bvh")
-                _count_write()
                 clips.append(ClipRecord(stem, len(x), rel(f), (a, b), motion.frame_time))
                 feats.append(x)
         except SkeletonMismatchError as exc:
@@ -306,18 +302,6 @@ def process_character(job: _Job) -> CharacterResult:
     result.clips, result.frames = len(clips), sum(c.n_frames for c in clips)
     result.seconds = time.perf_counter() - t0
     return result
-
-
-_WRITES = [0]
-
-
-def _count_write() -> None:
-    """Test hook: ``NMB_DEBUG_KILL_AFTER_WRITES=N`` SIGKILLs this process after N clip writes,
-    to prove that an interrupted run resumes to the same cache."""
-    _WRITES[0] += 1
-    limit = int(os.environ.get(_KILL_ENV, "0") or 0)
-    if limit and _WRITES[0] >= limit:
-        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def _empty(result: CharacterResult, reason: str, t0: float) -> CharacterResult:

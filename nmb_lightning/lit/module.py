@@ -89,19 +89,6 @@ class NMBLitModule(L.LightningModule):
         self.log("train/lr", self.optimizers().param_groups[0]["lr"], batch_size=len(batch))
         return losses["loss"]
 
-    def on_train_start(self) -> None:
-        # Test hook, read once per run: NMB_DEBUG_KILL_AT_STEP=N SIGKILLs the run after step N.
-        import os
-
-        self._kill_at_step = int(os.environ.get("NMB_DEBUG_KILL_AT_STEP", "0") or 0)
-
-    def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
-        if getattr(self, "_kill_at_step", 0) and self.global_step == self._kill_at_step:
-            import os
-            import signal
-
-            os.kill(os.getpid(), signal.SIGKILL)
-
     def validation_step(self, batch: MotionBatch, batch_idx: int) -> None:
         # Same noise and timesteps at every validation, so the curve measures the model only.
         g = torch.Generator(device=batch.motion.device).manual_seed(1000 + batch_idx)

@@ -13,25 +13,19 @@ from nmb_lightning.data.collate import temporal_window_mask
 from nmb_lightning.data.datamodule import MotionDataModule, split_clips
 from nmb_lightning.data.dataset import ClipRef
 from nmb_lightning.data.names import MiniLMEmbedder, clean_joint_name
-from nmb_lightning.data.preprocess import preprocess
 from nmb_lightning.data.sampler import BalancedSampler, BucketBatchSampler
 from nmb_lightning.data.stats import denormalize, normalize, pooled_stats
 from nmb_lightning.motion import Skeleton
 
-from ..conftest import requires_shared
-
 
 @pytest.fixture(scope="module")
-def datamodule(shared_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("dm_cache")
-    preprocess(shared_data / "truebones", out, embedder="zeros", progress=False)
-    dm = MotionDataModule(raw_dir=None, cache_dir=str(out), embedder="zeros", batch_size=6,
+def datamodule(zoo_cache):
+    dm = MotionDataModule(raw_dir=None, cache_dir=str(zoo_cache), embedder="zeros", batch_size=6,
                           seed=3)
     dm.setup()
     return dm
 
 
-@requires_shared
 def test_batches_mix_joint_counts_and_pad_per_batch(datamodule):
     torch.manual_seed(0)
     seen = set()
@@ -50,7 +44,6 @@ def test_batches_mix_joint_counts_and_pad_per_batch(datamodule):
     assert len(seen) >= 3
 
 
-@requires_shared
 def test_normalisation_round_trips(datamodule):
     ds = datamodule.train_set
     ref = ds.clips[0]

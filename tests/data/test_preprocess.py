@@ -106,11 +106,12 @@ def test_malformed_files_are_skipped_and_listed(shared_data, tmp_path):
         preprocess(raw, tmp_path / "strict", embedder="zeros", strict=True, progress=False)
 
 
-def _cli(args, env=None, check=True):
+def _cli(args, env=None, check=True, kill_after_writes: int = 0):
     env = {**os.environ, "NMB_DATA_DIR": str(env.pop("data")) if env and "data" in env else
            os.environ.get("NMB_DATA_DIR", "/tmp"), **(env or {})}
-    res = subprocess.run([sys.executable, "-m", "nmb_lightning.preprocess", *args], cwd=REPO,
-                         env=env, capture_output=True, text=True, timeout=300)
+    runner = ["tests.kill", "writes", str(kill_after_writes)] if kill_after_writes else []
+    res = subprocess.run([sys.executable, "-m", *runner, "nmb_lightning.preprocess", *args],
+                         cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     if check:
         assert res.returncode == 0, res.stderr
     return res
@@ -121,7 +122,7 @@ def test_killed_run_resumes_to_identical_cache(shared_data, tmp_path, truebones_
     out = tmp_path / "cache"
     args = [f"raw_dir={shared_data / 'truebones'}", f"out_dir={out}", "embedder=zeros",
             "workers=1", "progress=false"]
-    killed = _cli(args, env={"NMB_DEBUG_KILL_AFTER_WRITES": str(kill_after)}, check=False)
+    killed = _cli(args, check=False, kill_after_writes=kill_after)
     assert killed.returncode == -9  # SIGKILL mid-run
     with pytest.raises(CacheError):
         open_cache(out)  # nothing trusts a half-made cache

@@ -13,24 +13,22 @@ import torch
 
 from nmb_lightning.data.preprocess import preprocess
 
-from ..conftest import REPO, requires_shared
-
-pytestmark = requires_shared
+from ..conftest import REPO
 
 
 @pytest.fixture(scope="module")
-def cache(shared_data, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("train_cache")
-    preprocess(shared_data / "truebones", out, embedder="zeros", progress=False)
-    return out
+def cache(zoo_cache) -> Path:
+    return zoo_cache
 
 
 def train(run_dir: Path, *overrides: str, check: bool = True,
-          env: dict | None = None) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true", **(env or {})}
-    res = subprocess.run([sys.executable, "-m", "nmb_lightning.train", f"hydra.run.dir={run_dir}",
-                          *overrides], cwd=REPO, env=env, capture_output=True, text=True,
-                         timeout=600)
+          kill: tuple[str, int] | None = None) -> subprocess.CompletedProcess:
+    """``kill``: (moment, n) of tests/kill.py, a SIGKILL planted in the run."""
+    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
+    runner = ["tests.kill", kill[0], str(kill[1])] if kill else []
+    res = subprocess.run([sys.executable, "-m", *runner, "nmb_lightning.train",
+                          f"hydra.run.dir={run_dir}", *overrides], cwd=REPO, env=env,
+                         capture_output=True, text=True, timeout=600)
     if check:
         assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     return res
@@ -55,7 +53,9 @@ def test_fast_dev_run_variants(cache, tmp_path, variant):
 
 
 @pytest.mark.slow
-def test_paper_experiment_on_truebones(shared_data, cache, tmp_path):
+def test_paper_experiment_on_truebones(shared_data, tmp_path):
+    cache = tmp_path / "cache"
+    preprocess(shared_data / "truebones", cache, embedder="zeros", progress=False)
     train(tmp_path / "run", "experiment=paper", f"data.raw_dir={shared_data / 'truebones'}",
           f"data.cache_dir={cache}", "data.embedder=zeros", "data.num_workers=0", "trainer=cpu",
           "debug=fdr", "logger=none")
@@ -85,15 +85,11 @@ def test_resume_continues_exactly(cache, tmp_path):
     ckpt = torch.load(resumed / "checkpoints/last.ckpt", weights_only=False)
     assert ckpt["global_step"] == 6
     a, b = _losses(full), _losses(resumed)
-    assert sorted(b) == [3, 4, 5] or sorted(b)[-1] == 5
+    assert sorted(b) == [3, 4, 5]  # the resumed run logs the steps after its checkpoint
     for step in (3, 4, 5):
         assert b[step] == pytest.approx(a[step], rel=1e-5), (a, b)
     lr = ckpt["lr_schedulers"][0]
     assert lr["last_epoch"] == 6
-
-
-def _kill_env(**kw) -> dict:
-    return {k: str(v) for k, v in kw.items()}
 
 
 def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
@@ -102,7 +98,7 @@ def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
     train(full, *common, "trainer.max_steps=6")
     run = tmp_path / "run"
     killed = train(run, *common, "trainer.max_steps=6", check=False,
-                   env=_kill_env(NMB_DEBUG_KILL_AT_STEP=5))
+                   kill=("step", 5))
     assert killed.returncode == -9  # SIGKILL after step 5: at most the checkpoint interval lost
     ckpt = torch.load(run / "checkpoints/last.ckpt", weights_only=True)
     assert ckpt["global_step"] == 3
@@ -118,7 +114,7 @@ def test_sigkill_during_checkpoint_save_keeps_the_previous_one(cache, tmp_path):
               "callbacks.model_checkpoint.every_n_train_steps=2", "trainer.max_steps=6"]
     run = tmp_path / "run"
     # saves at step 2 (step file, last) and step 4 (step file, last): die inside the 4th
-    killed = train(run, *common, check=False, env=_kill_env(NMB_DEBUG_KILL_IN_SAVE=4))
+    killed = train(run, *common, check=False, kill=("save", 4))
     assert killed.returncode == -9
     last = run / "checkpoints" / "last.ckpt"
     ckpt = torch.load(last, weights_only=True)  # complete, not truncated
