@@ -15,6 +15,7 @@ evaluate:
   steps: 100
   pairs: {category: walk_run}
   probes: true
+  fid_ckpt: null           # one fixed FID encoder for every row (see the command above)
 
 hydra:
   sweeper:

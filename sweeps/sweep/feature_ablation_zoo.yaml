@@ -44,6 +44,7 @@ evaluate:
   pairs: {category: walk_run}
   probes: true
   groundtruth: false
+  fid_ckpt: null           # one fixed FID encoder for every row (see the command above)
 
 hydra:
   launcher:

@@ -166,12 +166,18 @@ def test_named_sweeps_compose_with_their_documented_command(path):
 
     import nmb_lightning.cli  # noqa: F401 - puts our Hydra plugins on the path
 
-    text = path.read_text()
-    m = re.search(r"python -m nmb_lightning\.(train|evaluate) -m (\S+)", text)
+    text = re.sub(r"\\\n#\s*", " ", path.read_text())  # join the header's continued lines
+    m = re.search(r"python -m nmb_lightning\.(train|evaluate) -m (\S+)(.*)", text)
     assert m, f"{path.name}: no 'python -m nmb_lightning.<task> -m ...' command in its header"
     task, group_choice = m.group(1), m.group(2)
     assert group_choice == f"{path.parent.name}={path.stem}"
-    overrides = [group_choice] + (["ckpt_path=x.ckpt"] if task == "evaluate" else [])
+    # the documented command as typed, its <placeholders> filled in
+    rest = [re.sub(r"<[^>]*>", "x.ckpt", a) for a in re.sub(r"<[^>]*>", lambda g: g.group(
+        0).replace(" ", "_"), m.group(3)).split()]
+    # a swept value (a,b) composes as its first choice
+    overrides = [group_choice, *(re.sub(r"=([^,]*),.*", r"=\1", a) for a in rest)]
+    if task == "evaluate" and not any(a.startswith("ckpt_path=") for a in rest):
+        overrides.append("ckpt_path=x.ckpt")
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = compose(task, overrides=overrides, return_hydra_config=True)
     sweeper = cfg.hydra.sweeper
