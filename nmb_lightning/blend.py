@@ -18,16 +18,32 @@ def blend(cfg: DictConfig) -> dict:
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
     faces = list(cfg.face_joints) if cfg.face_joints else None
-    out = blend_clips(model, str(cfg.ref), str(cfg.tgt), cfg.out_dir, overlap=int(cfg.overlap),
-                      schedule=sched, mode=cfg.mode, sampler=cfg.sampler, steps=int(cfg.steps),
-                      inversion=bool(cfg.inversion), seed=int(cfg.seed),
-                      repetitions=int(cfg.repetitions), reconstruction=cfg.reconstruction,
-                      refine_steps=int(cfg.refine_steps), space=cfg.space, face_joints=faces,
-                      gif=bool(cfg.gif), mp4=bool(cfg.mp4), device=cfg.device,
-                      cache_dir=cfg.get("cache_dir"),
-                      side_cache_root=Path(cfg.paths.data_dir) / "cache" / "adhoc",
-                      ref_range=_range(cfg.ref_range), tgt_range=_range(cfg.tgt_range),
-                      engine=make_engine(model, cfg.device, cfg.get("spacing", "ddim")))
+    out = blend_clips(
+        model,
+        str(cfg.ref),
+        str(cfg.tgt),
+        cfg.out_dir,
+        overlap=int(cfg.overlap),
+        schedule=sched,
+        mode=cfg.mode,
+        sampler=cfg.sampler,
+        steps=int(cfg.steps),
+        inversion=bool(cfg.inversion),
+        seed=int(cfg.seed),
+        repetitions=int(cfg.repetitions),
+        reconstruction=cfg.reconstruction,
+        refine_steps=int(cfg.refine_steps),
+        space=cfg.space,
+        face_joints=faces,
+        gif=bool(cfg.gif),
+        mp4=bool(cfg.mp4),
+        device=cfg.device,
+        cache_dir=cfg.get("cache_dir"),
+        side_cache_root=Path(cfg.paths.data_dir) / "cache" / "adhoc",
+        ref_range=_range(cfg.ref_range),
+        tgt_range=_range(cfg.tgt_range),
+        engine=make_engine(model, cfg.device, cfg.get("spacing", "ddim")),
+    )
     print("\n".join(summary_lines(out)))
     return out.timings
 

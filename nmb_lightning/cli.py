@@ -34,14 +34,24 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     from .data.preprocess import PreprocessError
     from .motion import BVHError, FaceJointsError
 
-    user_errors = (BVHError, FaceJointsError, CacheError, PreprocessError, FileNotFoundError,
-                   ValueError, MissingMandatoryValue)
+    user_errors = (
+        BVHError,
+        FaceJointsError,
+        CacheError,
+        PreprocessError,
+        FileNotFoundError,
+        ValueError,
+        MissingMandatoryValue,
+    )
     try:
         return task() or 0
     except InstantiationException as exc:  # a config value the built object refuses
         cause = exc.__cause__
-        if debug or os.environ.get("HYDRA_FULL_ERROR") == "1" or not isinstance(
-                cause, (ValueError, TypeError)):
+        if (
+            debug
+            or os.environ.get("HYDRA_FULL_ERROR") == "1"
+            or not isinstance(cause, (ValueError, TypeError))
+        ):
             raise
         key = str(exc).rsplit("full_key:", 1)[-1].strip() if "full_key:" in str(exc) else "config"
         print(f"error: {key}: {str(cause).splitlines()[0]}", file=sys.stderr)
@@ -49,8 +59,11 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     except user_errors as exc:
         if debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
-        msg = (f"missing required option {exc.full_key}: pass {exc.full_key}=..."
-               if isinstance(exc, MissingMandatoryValue) else str(exc))
+        msg = (
+            f"missing required option {exc.full_key}: pass {exc.full_key}=..."
+            if isinstance(exc, MissingMandatoryValue)
+            else str(exc)
+        )
         print(f"error: {msg}", file=sys.stderr)
         return 2
 

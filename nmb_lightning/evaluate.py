@@ -40,18 +40,21 @@ def evaluate(cfg: DictConfig) -> dict:
     cache = model.open_cache(cfg.cache_dir, required=True)
     anytop = None
     if cfg.anytop_ckpt:
-        anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device,
-                             spacing)
-    ecfg = EvalConfig(steps=int(cfg.steps), overlap=int(cfg.overlap),
-                      schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
-                      repetitions=int(cfg.repetitions), pool_cap=int(cfg.pool_cap),
-                      seed=int(cfg.seed), reconstruction=cfg.reconstruction,
-                      metric_source=cfg.metric_source)
+        anytop = make_engine(load_checkpoint(cfg.anytop_ckpt, cfg.device), cfg.device, spacing)
+    ecfg = EvalConfig(
+        steps=int(cfg.steps),
+        overlap=int(cfg.overlap),
+        schedule=Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True)),
+        repetitions=int(cfg.repetitions),
+        pool_cap=int(cfg.pool_cap),
+        seed=int(cfg.seed),
+        reconstruction=cfg.reconstruction,
+        metric_source=cfg.metric_source,
+    )
     fid = None
     if cfg.get("fid_ckpt"):
         fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
-    ev = Evaluator(make_engine(model, cfg.device, spacing), cache, ecfg,
-                   anytop, fid)
+    ev = Evaluator(make_engine(model, cfg.device, spacing), cache, ecfg, anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs
     lists = {}
@@ -59,16 +62,20 @@ def evaluate(cfg: DictConfig) -> dict:
         if p.dir:
             lists[kind] = read_pairs(Path(p.dir) / kind)
         else:
-            lists[kind] = make_pairs(cache, kind, p.category, int(p.n_per_skel),
-                                     int(p.min_length), int(p.seed))
+            lists[kind] = make_pairs(
+                cache, kind, p.category, int(p.n_per_skel), int(p.min_length), int(p.seed)
+            )
         if p.limit:
             lists[kind] = lists[kind][: int(p.limit)]
         write_pairs(out / "pairs" / kind, lists[kind])
     results = []
 
     def progress(setting, method, k, n, rec):
-        print(f"  {setting:8s} {method:15s} {k}/{n}  {rec['ref']} -> {rec['tgt']}  "
-              f"{rec['seconds']:.1f} s", flush=True)
+        print(
+            f"  {setting:8s} {method:15s} {k}/{n}  {rec['ref']} -> {rec['tgt']}  "
+            f"{rec['seconds']:.1f} s",
+            flush=True,
+        )
 
     for setting in cfg.settings:
         pairs = lists["in_skel" if setting == "in_skel" else "x_skel"]
@@ -80,11 +87,15 @@ def evaluate(cfg: DictConfig) -> dict:
     table = format_table(results)
     from .sweeps.jobs import provenance
 
-    record = {**provenance("nmb_lightning.evaluate"), "checkpoint": str(cfg.ckpt_path),
-              "anytop_checkpoint": cfg.anytop_ckpt,
-              "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
-              "cache": str(cache.root), "config": OmegaConf.to_container(cfg, resolve=True),
-              "results": results}
+    record = {
+        **provenance("nmb_lightning.evaluate"),
+        "checkpoint": str(cfg.ckpt_path),
+        "anytop_checkpoint": cfg.anytop_ckpt,
+        "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
+        "cache": str(cache.root),
+        "config": OmegaConf.to_container(cfg, resolve=True),
+        "results": results,
+    }
     if cfg.probes:
         from .evaluation.probes import latent_probes
 
@@ -94,10 +105,17 @@ def evaluate(cfg: DictConfig) -> dict:
 
     if cfg.groundtruth and groundtruth.ground_truth_index(cache):  # the zoo: exact references
         record["groundtruth"] = groundtruth.evaluate(
-            model, cache, steps=int(cfg.steps), seed=int(cfg.seed), limit=cfg.pairs.limit,
-            spacing=spacing, device=cfg.device)
-        table += ("\n\nZoo ground truth (canonical units):\n"
-                  + groundtruth.table(record["groundtruth"]))
+            model,
+            cache,
+            steps=int(cfg.steps),
+            seed=int(cfg.seed),
+            limit=cfg.pairs.limit,
+            spacing=spacing,
+            device=cfg.device,
+        )
+        table += "\n\nZoo ground truth (canonical units):\n" + groundtruth.table(
+            record["groundtruth"]
+        )
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")
     print(table)
@@ -106,19 +124,26 @@ def evaluate(cfg: DictConfig) -> dict:
 
 
 def format_probes(p: dict) -> str:
-    lines = ["| probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for task in ("group", "action"):
         r = p[task]
-        lines.append(f"| {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
-                     f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |")
+        lines.append(
+            f"| {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
+            f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |"
+        )
     return "\n".join(lines)
 
 
 def flat_metrics(record: dict) -> dict[str, float]:
     """``eval/<setting>/<method>/<metric>`` -> mean: what sweeps optimise and report."""
-    return {f"eval/{r['setting']}/{r['method']}/{name}": m["mean"]
-            for r in record["results"] for name, m in r["metrics"].items()}
+    return {
+        f"eval/{r['setting']}/{r['method']}/{name}": m["mean"]
+        for r in record["results"]
+        for name, m in r["metrics"].items()
+    }
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")
@@ -127,8 +152,11 @@ def main(cfg: DictConfig) -> dict | None:
     from .sweeps.jobs import run_cli_job
 
     set_threads(cfg.get("threads"))
-    return run_cli_job(lambda: flat_metrics(evaluate(cfg)), debug=bool(cfg.get("debug_errors")),
-                       rerun_done=bool(cfg.get("rerun_done")))
+    return run_cli_job(
+        lambda: flat_metrics(evaluate(cfg)),
+        debug=bool(cfg.get("debug_errors")),
+        rerun_done=bool(cfg.get("rerun_done")),
+    )
 
 
 if __name__ == "__main__":

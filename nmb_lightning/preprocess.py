@@ -27,18 +27,26 @@ def run(cfg: DictConfig) -> int:
         summary = import_anytop(raw, cfg.out_dir, subset=cfg.subset, **common)
     else:
         summary = preprocess(
-            raw, cfg.out_dir, workers=int(cfg.workers), strict=bool(cfg.strict),
-            subset=cfg.subset, character=cfg.character,
+            raw,
+            cfg.out_dir,
+            workers=int(cfg.workers),
+            strict=bool(cfg.strict),
+            subset=cfg.subset,
+            character=cfg.character,
             face_joints=list(cfg.face_joints) if cfg.face_joints else None,
-            keep_bvh=bool(cfg.keep_bvh), progress=bool(cfg.progress), **common)
+            keep_bvh=bool(cfg.keep_bvh),
+            progress=bool(cfg.progress),
+            **common,
+        )
     print("\n".join(summary.lines()))
     if not any(r.status in ("done", "up to date") for r in summary.results):
         from .data.preprocess import PreprocessError
 
         first = next(((p, why) for r in summary.results for p, why in r.skipped), None)
         detail = f"; first: {first[0]}: {first[1]}" if first else ""
-        raise PreprocessError(f"{raw}: no usable clip in any character ({len(summary.results)} "
-                              f"tried{detail})")
+        raise PreprocessError(
+            f"{raw}: no usable clip in any character ({len(summary.results)} tried{detail})"
+        )
     return 0
 
 

@@ -37,19 +37,28 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     net = OmegaConf.to_container(cfg.model.net, resolve=True)
     net.pop("_target_", None)
     data = OmegaConf.to_container(cfg.data, resolve=True)
-    chars = {name: CharacterStats(tuple(rec.joint_names),
-                                  tuple(int(p) for p in rec.arrays["parents"]),
-                                  rec.arrays["mean"], rec.arrays["std"])
-             for name, rec in datamodule.cache.characters.items()}
+    chars = {
+        name: CharacterStats(
+            tuple(rec.joint_names),
+            tuple(int(p) for p in rec.arrays["parents"]),
+            rec.arrays["mean"],
+            rec.arrays["std"],
+        )
+        for name, rec in datamodule.cache.characters.items()
+    }
     defaults = InferenceConfig(net={})
     return InferenceConfig(
-        net=net, diffusion_steps=int(cfg.model.diffusion_steps),
+        net=net,
+        diffusion_steps=int(cfg.model.diffusion_steps),
         embedder=data.get("embedder", defaults.embedder),
         temporal_window=int(data.get("temporal_window", defaults.temporal_window)),
         tpose_row=data.get("tpose_row", defaults.tpose_row),
         max_joints=int(data.get("max_joints", defaults.max_joints)),
-        cache_dir=str(datamodule.cache_dir), data_dir=str(datamodule.data_dir),
-        code_version=__version__, characters=chars)
+        cache_dir=str(datamodule.cache_dir),
+        data_dir=str(datamodule.data_dir),
+        code_version=__version__,
+        characters=chars,
+    )
 
 
 def train(cfg: DictConfig) -> dict[str, float]:
@@ -70,8 +79,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
         pruning = job_pruning_callback(int(cfg.optuna_trial))
         callbacks.append(pruning)
     # the Trainer first: a bad trainer.<flag> fails before any data work
-    trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
-                          plugins=[AtomicCheckpointIO()])
+    trainer = instantiate(
+        cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()]
+    )
     datamodule = instantiate(cfg.data)
     datamodule.prepare_data()
     datamodule.setup("fit")
@@ -118,9 +128,12 @@ def _evaluate_run(cfg: DictConfig, out: Path) -> dict[str, float]:
     base = OmegaConf.load(Path(CONFIG_DIR) / "evaluate.yaml")
     for key in ("defaults", "hydra"):
         base.pop(key, None)
-    ecfg = OmegaConf.merge(base, {"paths": cfg.paths}, cfg.evaluate or {},
-                           {"ckpt_path": str(out / "checkpoints" / "last.ckpt"),
-                            "out_dir": str(out)})
+    ecfg = OmegaConf.merge(
+        base,
+        {"paths": cfg.paths},
+        cfg.evaluate or {},
+        {"ckpt_path": str(out / "checkpoints" / "last.ckpt"), "out_dir": str(out)},
+    )
     return flat_metrics(evaluate(ecfg))
 
 
@@ -132,8 +145,12 @@ def main(cfg: DictConfig) -> dict | None:
     set_threads(cfg.get("threads"))
 
     def run() -> dict | None:
-        return run_cli_job(lambda: train(cfg), debug=bool(cfg.get("debug_errors")),
-                           rerun_done=bool(cfg.get("rerun_done")), is_writer=_is_rank_zero)
+        return run_cli_job(
+            lambda: train(cfg),
+            debug=bool(cfg.get("debug_errors")),
+            rerun_done=bool(cfg.get("rerun_done")),
+            is_writer=_is_rank_zero,
+        )
 
     if not job_state()[0]:
         return run()

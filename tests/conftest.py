@@ -84,12 +84,25 @@ def zoo_cache(tmp_path_factory) -> Path:
 # --- a tiny trained checkpoint, shared by blending and evaluation tests -------------------
 def _train_tiny(root: Path, run: Path, *extra: str) -> Path:
     env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
-    cmd = [sys.executable, "-m", "nmb_lightning.train", f"hydra.run.dir={run}",
-           f"data.data_dir={root / 'data'}", "data.embedder=zeros", "data.batch_size=4",
-           "model.net.d=32", "model.net.layers=1", "model.net.ffn=64", "trainer.max_steps=20",
-           "trainer.val_check_interval=20", "trainer.limit_val_batches=1",
-           "callbacks.model_checkpoint.every_n_train_steps=20", "validate_first=false",
-           "logger=none", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.train",
+        f"hydra.run.dir={run}",
+        f"data.data_dir={root / 'data'}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+        "trainer.max_steps=20",
+        "trainer.val_check_interval=20",
+        "trainer.limit_val_batches=1",
+        "callbacks.model_checkpoint.every_n_train_steps=20",
+        "validate_first=false",
+        "logger=none",
+        *extra,
+    ]
     res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     ckpt = run / "checkpoints" / "last.ckpt"
@@ -102,8 +115,12 @@ def tiny_run(tmp_path_factory) -> dict:
     """Train d=32, 1 layer, 20 steps on the zoo (zero name embeddings): about 30 s."""
     root = tmp_path_factory.mktemp("blend_run")
     ckpt = _train_tiny(root, root / "run")
-    return {"ckpt": ckpt, "data_dir": root / "data", "zoo": root / "data" / "zoo" / "seed_0",
-            "root": root}
+    return {
+        "ckpt": ckpt,
+        "data_dir": root / "data",
+        "zoo": root / "data" / "zoo" / "seed_0",
+        "root": root,
+    }
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,5 @@
-"""The tree passes ruff's checks (the rules in pyproject.toml), so CI fails on a lint error."""
+"""The tree passes ruff's checks (the rules in pyproject.toml) and is ruff-formatted, so CI
+fails on a lint or format error."""
 
 from __future__ import annotations
 
@@ -14,6 +15,24 @@ from .conftest import REPO
 def test_ruff_check_is_clean():
     if importlib.util.find_spec("ruff") is None:
         pytest.skip("ruff is not installed (pip install -e '.[test]')")
-    res = subprocess.run([sys.executable, "-m", "ruff", "check", "nmb_lightning", "tests",
-                          "sweeps"], cwd=REPO, capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "ruff", "check", "nmb_lightning", "tests", "sweeps"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-1000:]
+
+
+def test_ruff_format_is_clean():
+    if importlib.util.find_spec("ruff") is None:
+        pytest.skip("ruff is not installed (pip install -e '.[test]')")
+    res = subprocess.run(
+        [sys.executable, "-m", "ruff", "format", "--check", "nmb_lightning", "tests"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-1000:]

@@ -55,19 +55,23 @@ def repeat(fn: Callable[[], object], repeats: int, warmup: int = 1) -> list[floa
     return out
 
 
-def rate_result(bench: str, name: str, amount: float, unit: str, seconds: list[float],
-                note: str = "") -> Result:
+def rate_result(
+    bench: str, name: str, amount: float, unit: str, seconds: list[float], note: str = ""
+) -> Result:
     """Throughput (``amount`` per second) from repeated timings."""
     rates = [amount / s for s in seconds]
-    return Result(bench, name, statistics.median(rates), min(rates), max(rates), unit, True,
-                  note=note)
+    return Result(
+        bench, name, statistics.median(rates), min(rates), max(rates), unit, True, note=note
+    )
 
 
-def time_result(bench: str, name: str, seconds: list[float], scale: float = 1.0,
-                unit: str = "s", note: str = "") -> Result:
+def time_result(
+    bench: str, name: str, seconds: list[float], scale: float = 1.0, unit: str = "s", note: str = ""
+) -> Result:
     vals = [s * scale for s in seconds]
-    return Result(bench, name, statistics.median(vals), min(vals), max(vals), unit, False,
-                  note=note)
+    return Result(
+        bench, name, statistics.median(vals), min(vals), max(vals), unit, False, note=note
+    )
 
 
 def in_fresh_process(target, *args, timeout: float = 900):

@@ -31,8 +31,10 @@ def _table(rows: list[Result]) -> str:
     lines = [head, "-" * len(head)]
     for r in rows:
         ratio = f"{r.ratio:.2f}x vs {r.compared_to}" if r.ratio is not None else ""
-        lines.append(f"{r.bench + '/' + r.name:<34} {r.median:>12.4g} {r.min:>12.4g} "
-                     f"{r.max:>12.4g}  {r.unit:<10} {ratio}")
+        lines.append(
+            f"{r.bench + '/' + r.name:<34} {r.median:>12.4g} {r.min:>12.4g} "
+            f"{r.max:>12.4g}  {r.unit:<10} {ratio}"
+        )
         if r.note:
             lines.append(f"{'':<36}{r.note}")
     return "\n".join(lines)
@@ -48,13 +50,19 @@ def _cuda() -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m nmb_lightning.bench",
-                                     description="Run nmb-lightning benchmarks.")
-    parser.add_argument("names", nargs="*", default=["all"],
-                        help=f"benchmarks to run: {', '.join(REGISTRY)} or all")
+    parser = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.bench", description="Run nmb-lightning benchmarks."
+    )
+    parser.add_argument(
+        "names", nargs="*", default=["all"], help=f"benchmarks to run: {', '.join(REGISTRY)} or all"
+    )
     parser.add_argument("--repeats", type=int, default=7, help="timed runs per figure")
-    parser.add_argument("--out", type=Path, default=Path("reports/bench"),
-                        help="folder for the JSON record (default reports/bench)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reports/bench"),
+        help="folder for the JSON record (default reports/bench)",
+    )
     parser.add_argument("--no-save", action="store_true", help="print only")
     args = parser.parse_args(argv)
     names = list(REGISTRY) if "all" in args.names else args.names
@@ -62,8 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         names = [n for n in names if n != "gpu"]  # `all` on a CPU machine: everything else
     unknown = [n for n in names if n not in REGISTRY]
     if unknown:
-        print(f"error: unknown benchmark(s) {', '.join(unknown)}; choose from "
-              f"{', '.join(REGISTRY)} or all", file=sys.stderr)
+        print(
+            f"error: unknown benchmark(s) {', '.join(unknown)}; choose from "
+            f"{', '.join(REGISTRY)} or all",
+            file=sys.stderr,
+        )
         return 2
     rows: list[Result] = []
     for name in names:
@@ -77,9 +88,12 @@ def main(argv: list[str] | None = None) -> int:
         machine = f"{socket.gethostname()}-{os.cpu_count()}cpu"
         path = args.out / f"{datetime.date.today().isoformat()}-{machine}.json"
         record = json.loads(path.read_text()) if path.exists() else {"results": {}}
-        record.update(machine=machine, python=platform.python_version(),
-                      processor=platform.processor() or platform.machine(),
-                      threads=os.environ.get("OMP_NUM_THREADS"))
+        record.update(
+            machine=machine,
+            python=platform.python_version(),
+            processor=platform.processor() or platform.machine(),
+            threads=os.environ.get("OMP_NUM_THREADS"),
+        )
         for r in rows:
             record["results"][f"{r.bench}/{r.name}"] = r.as_dict()
         from ..utils.fs import atomic_write_text

@@ -32,18 +32,42 @@ def synthetic_pair(target_joints: int = 48):
     canon = clips[0][0]
     skel = canon.skeleton
     mean, std = pooled_stats([c[1] for c in clips])
-    arrays = {"parents": skel.parents, "offsets": skel.offsets,
-              "rest_features": ch.features(rest)[0].astype(np.float32),
-              "relations": skel.relations(), "distances": skel.distances()}
-    rec = CharacterRecord(spec.name, spec.group, list(skel.names), list(skel.names), [], [], [],
-                          1.0, 0.0, 0.0, "", [], "", arrays)
-    data = CharacterData(spec.name, rec, np.zeros((len(skel.names), 384), np.float32),
-                         mean.astype(np.float32), std.astype(np.float32))
+    arrays = {
+        "parents": skel.parents,
+        "offsets": skel.offsets,
+        "rest_features": ch.features(rest)[0].astype(np.float32),
+        "relations": skel.relations(),
+        "distances": skel.distances(),
+    }
+    rec = CharacterRecord(
+        spec.name,
+        spec.group,
+        list(skel.names),
+        list(skel.names),
+        [],
+        [],
+        [],
+        1.0,
+        0.0,
+        0.0,
+        "",
+        [],
+        "",
+        arrays,
+    )
+    data = CharacterData(
+        spec.name,
+        rec,
+        np.zeros((len(skel.names), 384), np.float32),
+        mean.astype(np.float32),
+        std.astype(np.float32),
+    )
     return [Subject(data, f, f"clip{k}", canon.frame_time) for k, (_, f) in enumerate(clips)]
 
 
-def holden_ik_seconds(positions: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
-                      iterations: int = 150) -> float:
+def holden_ik_seconds(
+    positions: np.ndarray, parents: np.ndarray, offsets: np.ndarray, iterations: int = 150
+) -> float:
     """Time of the reference reconstruction's IK: 150 passes over the joints, each finding the
     rotation that turns the child bones onto the targets (spec E.9), vectorised over frames."""
     import time
@@ -76,8 +100,11 @@ def holden_ik_seconds(positions: np.ndarray, parents: np.ndarray, offsets: np.nd
             k = np.zeros((n_f, 3, 3))
             k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
             k = k - np.swapaxes(k, -1, -2)
-            r = np.eye(3) + np.sin(ang)[:, None, None] * k + (1 - np.cos(ang))[:, None,
-                                                                               None] * (k @ k)
+            r = (
+                np.eye(3)
+                + np.sin(ang)[:, None, None] * k
+                + (1 - np.cos(ang))[:, None, None] * (k @ k)
+            )
             rot[:, j] = rot[:, j] @ r
     return time.perf_counter() - t0
 
@@ -102,8 +129,13 @@ def bench_blend(repeats: int = 3) -> list[Result]:
     rows: list[Result] = []
     note = f"{n_j} joints, {FRAMES_EACH}+{FRAMES_EACH}-{OVERLAP} frames, {threads} threads"
     for steps, reps in ((100, 1), (20, max(repeats, 1))):
-        stages: dict[str, list[float]] = {"encode": [], "inversion": [], "sampling": [],
-                                          "export": [], "total": []}
+        stages: dict[str, list[float]] = {
+            "encode": [],
+            "inversion": [],
+            "sampling": [],
+            "export": [],
+            "total": [],
+        }
         engine.blend(ref, tgt, overlap=OVERLAP, steps=2)  # warm-up
         for _ in range(reps):
             res = engine.blend(ref, tgt, overlap=OVERLAP, steps=steps)
@@ -116,19 +148,39 @@ def bench_blend(repeats: int = 3) -> list[Result]:
             stages["export"].append(export)
             stages["total"].append(sum(res.timings.values()) + export)
         for k, v in stages.items():
-            rows.append(time_result("blend", f"{steps}steps/{k}", v, note=note if k == "total"
-                                    else ""))
+            rows.append(
+                time_result("blend", f"{steps}steps/{k}", v, note=note if k == "total" else "")
+            )
     pos = ex.reconstruction.target_positions
     ref_ik = holden_ik_seconds(pos, ref.character.parents, ref.character.offsets)
     ours = statistics.median(stages["export"])
-    rows.append(Result("blend", "export_reference_ik150", ref_ik, ref_ik, ref_ik, "s", False,
-                       note="the reference's IK (150 passes), numpy, same frames"))
+    rows.append(
+        Result(
+            "blend",
+            "export_reference_ik150",
+            ref_ik,
+            ref_ik,
+            ref_ik,
+            "s",
+            False,
+            note="the reference's IK (150 passes), numpy, same frames",
+        )
+    )
     exp_row = next(r for r in rows if r.name == "20steps/export")
     exp_row.ratio, exp_row.compared_to = ref_ik / ours, "export_reference_ik150"
     rss = _peak_rss_gb(threads)
-    rows.append(Result("blend", "peak_rss", rss, rss, rss, "GB", False,
-                       note="a fresh process: build the model, one blend and its export; "
-                            "target <= 1.5 GB"))
+    rows.append(
+        Result(
+            "blend",
+            "peak_rss",
+            rss,
+            rss,
+            rss,
+            "GB",
+            False,
+            note="a fresh process: build the model, one blend and its export; target <= 1.5 GB",
+        )
+    )
     return rows
 
 

@@ -56,11 +56,13 @@ def bench_gpu(repeats: int) -> list[Result]:
     for k, v in vars(batch).items():
         if isinstance(v, torch.Tensor):
             setattr(batch, k, v.to(dev))
-    module = NMBLitModule(build_model(384),
-                          optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4)).to(dev)
+    module = NMBLitModule(
+        build_model(384), optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4)
+    ).to(dev)
     opt = module.configure_optimizers()
     module.train()
     for precision in ("fp32", "bf16"):
+
         def step(precision=precision):
             with torch.autocast("cuda", dtype=torch.bfloat16, enabled=precision == "bf16"):
                 loss = module._loss(batch)["loss"]
@@ -71,31 +73,57 @@ def bench_gpu(repeats: int) -> list[Result]:
         torch.cuda.reset_peak_memory_stats()
         ts = _timed(step, max(repeats, 10))
         mem = torch.cuda.max_memory_allocated() / 2**30
-        rows.append(time_result("gpu", f"train_step_{precision}", ts, 1e3, "ms", note=(
-            f"{name}; H=128 L=4, batch 10 x 40 x 48 joints; peak {mem:.2f} GiB; "
-            "target <= 25 ms")))
+        rows.append(
+            time_result(
+                "gpu",
+                f"train_step_{precision}",
+                ts,
+                1e3,
+                "ms",
+                note=(
+                    f"{name}; H=128 L=4, batch 10 x 40 x 48 joints; peak {mem:.2f} GiB; "
+                    "target <= 25 ms"
+                ),
+            )
+        )
 
     ref, tgt = synthetic_pair()
     net = build_model(384).to(dev).eval()
     engine = BlendEngine(net, device=dev)
     for steps in (100, 20):
         for precision in ("fp32", "bf16"):
+
             def blend(steps=steps, precision=precision):
                 with torch.autocast("cuda", dtype=torch.bfloat16, enabled=precision == "bf16"):
                     engine.blend(ref, tgt, overlap=OVERLAP, steps=steps)
 
             ts = _timed(blend, max(repeats, 3), warmup=1)
-            rows.append(time_result("gpu", f"blend_{steps}steps_{precision}", ts, note=(
-                f"{ref.character.n_joints} joints, 112 output frames (inversion of ref + tgt and "
-                "sampling)" + ("; target <= 1 s" if steps == 100 else ""))))
+            rows.append(
+                time_result(
+                    "gpu",
+                    f"blend_{steps}steps_{precision}",
+                    ts,
+                    note=(
+                        f"{ref.character.n_joints} joints, 112 output frames "
+                        "(inversion of ref + tgt and sampling)"
+                        + ("; target <= 1 s" if steps == 100 else "")
+                    ),
+                )
+            )
     if os.environ.get("NMB_BENCH_GPU_COMPILE") == "1":
         t0 = time.perf_counter()
         engine.net = torch.compile(net, dynamic=False)
         engine.blend(ref, tgt, overlap=OVERLAP, steps=2)
         compile_s = time.perf_counter() - t0
         ts = _timed(lambda: engine.blend(ref, tgt, overlap=OVERLAP, steps=100), 3, warmup=1)
-        rows.append(time_result("gpu", "blend_100steps_compiled", ts, note=(
-            f"torch.compile (compile {compile_s:.0f} s, excluded)")))
+        rows.append(
+            time_result(
+                "gpu",
+                "blend_100steps_compiled",
+                ts,
+                note=(f"torch.compile (compile {compile_s:.0f} s, excluded)"),
+            )
+        )
     med = {r.name: r.median for r in rows}
     for r in rows:
         if r.name.endswith("_bf16"):

@@ -21,8 +21,15 @@ def bench_metrics(repeats: int) -> list[Result]:
     codes_a, codes_b = rng.normal(size=(150, 128)), rng.normal(size=(120, 128))
     f = repeat(lambda: fid(codes_a, codes_b), repeats)
     j = repeat(lambda: [jerk(p) for p in pool], repeats)
-    return [time_result("metrics", "proximity_per_pair", prox, 1e3, "ms",
-                        note=f"30-frame query, 30-clip pool ({frames} frames), 48 joints; "
-                             "target <= 50 ms"),
-            time_result("metrics", "fid_per_pair", f, 1e3, "ms", note="150 vs 120 codes, d=128"),
-            time_result("metrics", "jerk_pool", j, 1e3, "ms", note="30 clips")]
+    return [
+        time_result(
+            "metrics",
+            "proximity_per_pair",
+            prox,
+            1e3,
+            "ms",
+            note=f"30-frame query, 30-clip pool ({frames} frames), 48 joints; target <= 50 ms",
+        ),
+        time_result("metrics", "fid_per_pair", f, 1e3, "ms", note="150 vs 120 codes, d=128"),
+        time_result("metrics", "jerk_pool", j, 1e3, "ms", note="30 clips"),
+    ]

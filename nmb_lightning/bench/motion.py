@@ -15,8 +15,9 @@ def shared_data_dir() -> Path:
     """``$NMB_SHARED_DATA``, else ``../shared/data`` from the working directory."""
     path = Path(os.environ.get("NMB_SHARED_DATA", "../shared/data"))
     if not path.is_dir():
-        raise FileNotFoundError(f"no real data at {path} (set NMB_SHARED_DATA to the folder "
-                                "holding truebones/)")
+        raise FileNotFoundError(
+            f"no real data at {path} (set NMB_SHARED_DATA to the folder holding truebones/)"
+        )
     return path
 
 
@@ -42,8 +43,10 @@ def bench_motion(repeats: int) -> list[Result]:
         for m in motions:
             m.global_positions()
 
-    chars = {name: Character.from_rest_clip(read_clip(choose_rest_file(fs)), name)
-             for name, fs in folders.items()}
+    chars = {
+        name: Character.from_rest_clip(read_clip(choose_rest_file(fs)), name)
+        for name, fs in folders.items()
+    }
     owners = [name for name, fs in folders.items() for _ in fs]
     pairs = [(chars[name], m) for name, m in zip(owners, motions, strict=True)]
 
@@ -63,12 +66,16 @@ def bench_motion(repeats: int) -> list[Result]:
     rows = [
         rate_result("motion", "parse", frames, "frames/s", repeat(parse, repeats), note),
         rate_result("motion", "fk", frames, "frames/s", repeat(fk, repeats)),
-        rate_result("motion", "canonicalise+features", frames, "frames/s",
-                    repeat(features, repeats)),
+        rate_result(
+            "motion", "canonicalise+features", frames, "frames/s", repeat(features, repeats)
+        ),
     ]
-    pipe = rate_result("motion", "parse+canonicalise+features", frames, "frames/s",
-                       repeat(pipeline, repeats))
-    pipe.note = (f"target >= 10000 frames/s on one core; full Truebones "
-                 f"({FULL_TRUEBONES_FRAMES} frames) ≈ {FULL_TRUEBONES_FRAMES / pipe.median:.1f} s")
+    pipe = rate_result(
+        "motion", "parse+canonicalise+features", frames, "frames/s", repeat(pipeline, repeats)
+    )
+    pipe.note = (
+        f"target >= 10000 frames/s on one core; full Truebones "
+        f"({FULL_TRUEBONES_FRAMES} frames) ≈ {FULL_TRUEBONES_FRAMES / pipe.median:.1f} s"
+    )
     rows.append(pipe)
     return rows

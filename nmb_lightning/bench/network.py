@@ -36,8 +36,10 @@ def _chain_skeleton(n_joints: int) -> dict:
     parents = [-1] + [max(0, j - 1) if j % 4 else max(0, j - 4) for j in range(1, n_joints)]
     offsets = np.tile([0.0, 0.1, 0.05], (n_joints, 1))
     sk = Skeleton(tuple(f"j{j}" for j in range(n_joints)), np.array(parents), offsets)
-    return {"relations": sk.relations().astype(np.int64),
-            "distances": sk.distances().astype(np.int64)}
+    return {
+        "relations": sk.relations().astype(np.int64),
+        "distances": sk.distances().astype(np.int64),
+    }
 
 
 def _batch(n_joints: int, n_frames: int, batch: int = 1, pad_to: int | None = None):
@@ -45,12 +47,20 @@ def _batch(n_joints: int, n_frames: int, batch: int = 1, pad_to: int | None = No
 
     rng = np.random.default_rng(0)
     sk = _chain_skeleton(n_joints)
-    samples = [{"motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
-                "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
-                "names": np.zeros((n_joints, 384), np.float32),
-                "mean": np.zeros((n_joints, 13), np.float32),
-                "std": np.ones((n_joints, 13), np.float32), **sk, "crop_start": 0,
-                "character": "bench", "clip": "bench"} for _ in range(batch)]
+    samples = [
+        {
+            "motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
+            "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
+            "names": np.zeros((n_joints, 384), np.float32),
+            "mean": np.zeros((n_joints, 13), np.float32),
+            "std": np.ones((n_joints, 13), np.float32),
+            **sk,
+            "crop_start": 0,
+            "character": "bench",
+            "clip": "bench",
+        }
+        for _ in range(batch)
+    ]
     b = collate_motion(samples)
     if pad_to:
         from .train import pad_batch
@@ -62,7 +72,6 @@ def _batch(n_joints: int, n_frames: int, batch: int = 1, pad_to: int | None = No
 def _call_seconds(net, batch, repeats: int) -> tuple[list[float], float]:
     import torch
     from torch.utils.flop_counter import FlopCounterMode
-
 
     cond = batch.condition()
     z = torch.randn(len(batch), batch.motion.shape[1] + 1, net.decoder.d)
@@ -126,14 +135,31 @@ def bench_denoise(repeats: int) -> list[Result]:
     padded, flops_pad = _call_seconds(net, _batch(48, 112, pad_to=JMAX), 3)
     limit = matmul_gflops()
     med = statistics.median(ours)
-    r = time_result("denoise", "call_48j_112f", ours, note=(
-        f"{flops / 1e9:.1f} GFLOP counted, {flops / med / 1e9:.0f} GFLOP/s = "
-        f"{100 * flops / med / 1e9 / limit:.0f}% of matmul ({limit:.0f} GFLOP/s); padded call "
-        f"{statistics.median(padded):.2f} s ({flops_pad / 1e9:.1f} GFLOP); {threads} threads; "
-        "targets >= 8x padded, >= 60% of matmul"))
+    r = time_result(
+        "denoise",
+        "call_48j_112f",
+        ours,
+        note=(
+            f"{flops / 1e9:.1f} GFLOP counted, {flops / med / 1e9:.0f} GFLOP/s = "
+            f"{100 * flops / med / 1e9 / limit:.0f}% of matmul ({limit:.0f} GFLOP/s); padded call "
+            f"{statistics.median(padded):.2f} s ({flops_pad / 1e9:.1f} GFLOP); {threads} threads; "
+            "targets >= 8x padded, >= 60% of matmul"
+        ),
+    )
     r.ratio, r.compared_to = statistics.median(padded) / med, f"padded to {JMAX} joints"
-    return [r, Result("denoise", "matmul_limit", limit, limit, limit, "GFLOP/s", True,
-                      note="(5000x128)@(128x1024) fp32")]
+    return [
+        r,
+        Result(
+            "denoise",
+            "matmul_limit",
+            limit,
+            limit,
+            limit,
+            "GFLOP/s",
+            True,
+            note="(5000x128)@(128x1024) fp32",
+        ),
+    ]
 
 
 def _fit(xs, ts) -> float:
@@ -156,15 +182,35 @@ def bench_growth(repeats: int) -> list[Result]:
     for f in FRAMES:
         ts = [grid[j, f] for j in JOINTS]
         slope = _fit(JOINTS, ts)
-        rows.append(Result("growth", f"joints_at_{f}f", slope, slope, slope, "exponent", False,
-                           note="call s at J=" + ", ".join(f"{j}: {t:.3f}" for j, t in
-                                                           zip(JOINTS, ts, strict=True))))
+        rows.append(
+            Result(
+                "growth",
+                f"joints_at_{f}f",
+                slope,
+                slope,
+                slope,
+                "exponent",
+                False,
+                note="call s at J="
+                + ", ".join(f"{j}: {t:.3f}" for j, t in zip(JOINTS, ts, strict=True)),
+            )
+        )
     for j in (24, 48, 143):
         ts = [grid[j, f] for f in FRAMES]
         slope = _fit(FRAMES, ts)
-        rows.append(Result("growth", f"frames_at_{j}j", slope, slope, slope, "exponent", False,
-                           note="call s at T=" + ", ".join(f"{f}: {t:.3f}" for f, t in
-                                                           zip(FRAMES, ts, strict=True))))
+        rows.append(
+            Result(
+                "growth",
+                f"frames_at_{j}j",
+                slope,
+                slope,
+                slope,
+                "exponent",
+                False,
+                note="call s at T="
+                + ", ".join(f"{f}: {t:.3f}" for f, t in zip(FRAMES, ts, strict=True)),
+            )
+        )
     return rows
 
 
@@ -180,17 +226,31 @@ def _train_growth() -> list[Result]:
 
     torch.manual_seed(0)
     net = build_model(384)
-    at_40 = [statistics.median(_train_step_seconds(net, _batch(j, 40, TRAIN_BATCH), 1))
-             for j in JOINTS]
-    at_48 = [statistics.median(_train_step_seconds(net, _batch(48, f, TRAIN_BATCH), 1))
-             for f in FRAMES]
+    at_40 = [
+        statistics.median(_train_step_seconds(net, _batch(j, 40, TRAIN_BATCH), 1)) for j in JOINTS
+    ]
+    at_48 = [
+        statistics.median(_train_step_seconds(net, _batch(48, f, TRAIN_BATCH), 1)) for f in FRAMES
+    ]
     rows = []
-    for name, xs, ts, axis in (("train_joints_at_40f", JOINTS, at_40, "J"),
-                               ("train_frames_at_48j", FRAMES, at_48, "T")):
+    for name, xs, ts, axis in (
+        ("train_joints_at_40f", JOINTS, at_40, "J"),
+        ("train_frames_at_48j", FRAMES, at_48, "T"),
+    ):
         slope = _fit(xs, ts)
-        rows.append(Result("growth", name, slope, slope, slope, "exponent", False,
-                           note=f"train step s (batch {TRAIN_BATCH}) at {axis}=" + ", ".join(
-                               f"{x}: {t:.3f}" for x, t in zip(xs, ts, strict=True))))
+        rows.append(
+            Result(
+                "growth",
+                name,
+                slope,
+                slope,
+                slope,
+                "exponent",
+                False,
+                note=f"train step s (batch {TRAIN_BATCH}) at {axis}="
+                + ", ".join(f"{x}: {t:.3f}" for x, t in zip(xs, ts, strict=True)),
+            )
+        )
     return rows
 
 
@@ -210,8 +270,12 @@ def bench_dropout(repeats: int) -> list[Result]:
         drop = torch.empty(x.shape, dtype=torch.uint8).random_() < 26
         return x.masked_fill(drop, 0.0) * (256.0 / 230)
 
-    runs = {"ours": lambda: fast_dropout(x, 0.1, True), "per_byte_mask": per_byte,
-            "torch": lambda: torch.nn.functional.dropout(x, 0.1, True)}
+    runs = {
+        "ours": lambda: fast_dropout(x, 0.1, True),
+        "per_byte_mask": per_byte,
+        "torch": lambda: torch.nn.functional.dropout(x, 0.1, True),
+    }
     note = f"(8, 41, 35, 1024) float32, {n} threads"
-    return [time_result("dropout", k, repeat(f, repeats), 1000.0, "ms", note)
-            for k, f in runs.items()]
+    return [
+        time_result("dropout", k, repeat(f, repeats), 1000.0, "ms", note) for k, f in runs.items()
+    ]

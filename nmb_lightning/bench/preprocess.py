@@ -17,16 +17,19 @@ def _preprocess_rate(raw: Path, repeats: int, workers: int, label: str) -> Resul
 
     def run():
         with tempfile.TemporaryDirectory() as tmp:
-            s = preprocess(raw, Path(tmp) / "cache", workers=workers, embedder="zeros",
-                           progress=False)
+            s = preprocess(
+                raw, Path(tmp) / "cache", workers=workers, embedder="zeros", progress=False
+            )
             frames.append((s.frames, s.job_seconds))
 
     repeat(run, repeats, warmup=0)
     n = frames[0][0]
     res = rate_result("preprocess", label, n, "frames/s", [s for _, s in frames])
     minutes = FULL_TRUEBONES_FRAMES / res.median / 60
-    res.note = (f"{n} frames, workers={workers}; full Truebones ({FULL_TRUEBONES_FRAMES} frames) "
-                f"≈ {minutes:.1f} min (target < 3 min on 2 cores)")
+    res.note = (
+        f"{n} frames, workers={workers}; full Truebones ({FULL_TRUEBONES_FRAMES} frames) "
+        f"≈ {minutes:.1f} min (target < 3 min on 2 cores)"
+    )
     return res
 
 
@@ -40,8 +43,9 @@ def bench_preprocess(repeats: int) -> list[Result]:
     with tempfile.TemporaryDirectory() as tmp:
         zoo = ensure_zoo(Path(tmp), seed=0)
         rows.append(_preprocess_rate(zoo, repeats, 2, "zoo"))
-        dm = MotionDataModule(raw_dir=str(zoo), cache_dir=str(Path(tmp) / "cache"),
-                              embedder="zeros", batch_size=10)
+        dm = MotionDataModule(
+            raw_dir=str(zoo), cache_dir=str(Path(tmp) / "cache"), embedder="zeros", batch_size=10
+        )
         dm.prepare_data()
         dm.setup()
         loader = dm.train_dataloader()
@@ -51,8 +55,15 @@ def bench_preprocess(repeats: int) -> list[Result]:
             for _ in loader:
                 pass
 
-        rows.append(rate_result("preprocess", "datamodule_batches", n_batches, "batches/s",
-                                repeat(epoch, repeats),
-                                note="batch 10 x 40 frames, zoo, one process (num_workers=0)"))
+        rows.append(
+            rate_result(
+                "preprocess",
+                "datamodule_batches",
+                n_batches,
+                "batches/s",
+                repeat(epoch, repeats),
+                note="batch 10 x 40 frames, zoo, one process (num_workers=0)",
+            )
+        )
         shutil.rmtree(zoo, ignore_errors=True)
     return rows

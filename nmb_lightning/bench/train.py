@@ -25,12 +25,21 @@ def pad_batch(batch, n_joints: int):
         return batch
     p = lambda t, *pad, v=0: F.pad(t, pad, value=v)  # noqa: E731
     return type(batch)(
-        p(batch.motion, 0, 0, 0, extra), p(batch.rest, 0, 0, 0, extra), p(batch.names, 0, 0, 0,
-                                                                         extra),
-        p(batch.relations, 0, extra, 0, extra), p(batch.distances, 0, extra, 0, extra),
-        p(batch.mean, 0, 0, 0, extra), p(batch.std, 0, 0, 0, extra, v=1.0),
-        p(batch.joint_mask, 0, extra), batch.frame_mask, batch.lengths, batch.n_joints,
-        batch.crop_start, batch.temporal_mask, batch.characters, batch.clips,
+        p(batch.motion, 0, 0, 0, extra),
+        p(batch.rest, 0, 0, 0, extra),
+        p(batch.names, 0, 0, 0, extra),
+        p(batch.relations, 0, extra, 0, extra),
+        p(batch.distances, 0, extra, 0, extra),
+        p(batch.mean, 0, 0, 0, extra),
+        p(batch.std, 0, 0, 0, extra, v=1.0),
+        p(batch.joint_mask, 0, extra),
+        batch.frame_mask,
+        batch.lengths,
+        batch.n_joints,
+        batch.crop_start,
+        batch.temporal_mask,
+        batch.characters,
+        batch.clips,
     )
 
 
@@ -59,8 +68,9 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
                 break
         if len(batches) == before:
             raise FileNotFoundError(f"{cache_dir}: too few clips for one batch of 10")
-    module = NMBLitModule(build_model(dm.embedding_dim),
-                          optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4))
+    module = NMBLitModule(
+        build_model(dm.embedding_dim), optimizer=lambda params: torch.optim.AdamW(params, lr=1e-4)
+    )
     opt = module.configure_optimizers()
     module.train()
     from .network import matmul_gflops
@@ -80,12 +90,20 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
         else:
             times.append(time.perf_counter() - t0)
     joints = statistics.mean(int(b.motion.shape[2]) for b in batches)
-    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints,
-             float(flops), matmul_gflops()))
+    out.put(
+        (
+            times,
+            resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            joints,
+            float(flops),
+            matmul_gflops(),
+        )
+    )
 
 
-def _run(cache_dir: Path, padded: bool, repeats: int
-         ) -> tuple[list[float], float, float, float, float]:
+def _run(
+    cache_dir: Path, padded: bool, repeats: int
+) -> tuple[list[float], float, float, float, float]:
     return in_fresh_process(_measure, str(cache_dir), padded, repeats)
 
 
@@ -93,25 +111,37 @@ def _run(cache_dir: Path, padded: bool, repeats: int
 def bench_train(repeats: int) -> list[Result]:
     from ..data.preprocess import preprocess
     from ..data.zoo import ensure_zoo
+
     repeats = max(2, min(repeats, 3))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        sources = {"truebones": shared_data_dir() / "truebones",
-                   "zoo": ensure_zoo(Path(tmp) / "data", 0)}
+        sources = {
+            "truebones": shared_data_dir() / "truebones",
+            "zoo": ensure_zoo(Path(tmp) / "data", 0),
+        }
         for name, raw in sources.items():
             cache = Path(tmp) / f"cache_{name}"
             preprocess(raw, cache, embedder="zeros", progress=False, keep_bvh=False)
             ours, mem, joints, flops, limit = _run(cache, False, repeats)
             padded, mem_pad, _, _, _ = _run(cache, True, 1)  # one timed padded step: ~1 min each
-            r = Result("train", f"step_{name}", 1 / statistics.median(ours),
-                       1 / max(ours), 1 / min(ours), "steps/s", True,
-                       ratio=statistics.median(padded) / statistics.median(ours),
-                       compared_to=f"padded to {JMAX} joints",
-                       note=(f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}; "
-                             f"peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded step "
-                             f"{statistics.median(padded):.1f} s; {flops / 1e9:.0f} GFLOP "
-                             f"counted = {flops / statistics.median(ours) / 1e9:.0f} GFLOP/s "
-                             f"({100 * flops / statistics.median(ours) / 1e9 / limit:.0f}% of "
-                             f"matmul); targets >= 10x padded, >= 60% of matmul, <= 3 GB"))
+            r = Result(
+                "train",
+                f"step_{name}",
+                1 / statistics.median(ours),
+                1 / max(ours),
+                1 / min(ours),
+                "steps/s",
+                True,
+                ratio=statistics.median(padded) / statistics.median(ours),
+                compared_to=f"padded to {JMAX} joints",
+                note=(
+                    f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}; "
+                    f"peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded step "
+                    f"{statistics.median(padded):.1f} s; {flops / 1e9:.0f} GFLOP "
+                    f"counted = {flops / statistics.median(ours) / 1e9:.0f} GFLOP/s "
+                    f"({100 * flops / statistics.median(ours) / 1e9 / limit:.0f}% of "
+                    f"matmul); targets >= 10x padded, >= 60% of matmul, <= 3 GB"
+                ),
+            )
             rows.append(r)
     return rows

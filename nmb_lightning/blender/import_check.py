@@ -19,15 +19,25 @@ def _open_without_rU(file, mode="r", *args, **kwargs):
 
 
 builtins.open = _open_without_rU
-argv = sys.argv[sys.argv.index("--") + 1:]
+argv = sys.argv[sys.argv.index("--") + 1 :]
 src, dst, frames = argv[0], argv[1], [int(f) for f in argv[2:]] or [0]
-bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, axis_forward="Y", axis_up="Z",
-                        use_fps_scale=False, update_scene_duration=True)
+bpy.ops.import_anim.bvh(
+    filepath=src,
+    global_scale=1.0,
+    axis_forward="Y",
+    axis_up="Z",
+    use_fps_scale=False,
+    update_scene_duration=True,
+)
 arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 scene = bpy.context.scene
 action = arm.animation_data.action
-out = {"bones": [b.name for b in arm.pose.bones], "frame_range": list(action.frame_range),
-       "frame_start": scene.frame_start, "heads": {}}
+out = {
+    "bones": [b.name for b in arm.pose.bones],
+    "frame_range": list(action.frame_range),
+    "frame_start": scene.frame_start,
+    "heads": {},
+}
 for f in frames:
     scene.frame_set(scene.frame_start + f)
     out["heads"][str(f)] = {b.name: list(arm.matrix_world @ b.head) for b in arm.pose.bones}

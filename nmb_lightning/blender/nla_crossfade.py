@@ -22,17 +22,29 @@ def _open_without_rU(file, mode="r", *args, **kwargs):
 
 
 builtins.open = _open_without_rU
-argv = sys.argv[sys.argv.index("--") + 1:]
-ref_path, tgt_path, tgt_start, weight_path, out_path = argv[0], argv[1], int(argv[2]), argv[3], \
-    argv[4]
+argv = sys.argv[sys.argv.index("--") + 1 :]
+ref_path, tgt_path, tgt_start, weight_path, out_path = (
+    argv[0],
+    argv[1],
+    int(argv[2]),
+    argv[3],
+    argv[4],
+)
 with _open(weight_path) as fh:
     weight = json.load(fh)
 
 
 def load(path):
     before = set(bpy.data.objects)
-    bpy.ops.import_anim.bvh(filepath=path, global_scale=1.0, axis_forward="Y", axis_up="Z",
-                            use_fps_scale=False, rotate_mode="NATIVE", frame_start=1)
+    bpy.ops.import_anim.bvh(
+        filepath=path,
+        global_scale=1.0,
+        axis_forward="Y",
+        axis_up="Z",
+        use_fps_scale=False,
+        rotate_mode="NATIVE",
+        frame_start=1,
+    )
     ob = next(o for o in bpy.data.objects if o not in before and o.type == "ARMATURE")
     return ob, ob.animation_data.action
 
@@ -55,7 +67,7 @@ s_tgt.use_animated_influence = True
 for f, w in enumerate(weight):
     s_tgt.influence = w
     s_tgt.keyframe_insert("influence", frame=1 + f)
-for fc in (ad.nla_tracks[1].strips[0].fcurves or []):
+for fc in ad.nla_tracks[1].strips[0].fcurves or []:
     for kp in fc.keyframe_points:
         kp.interpolation = "LINEAR"
 scene = bpy.context.scene

@@ -10,8 +10,24 @@ from .subjects import CharacterData, Subject, SubjectError, load_subject
 from .timeline import Timeline
 
 __all__ = [
-    "BlendEngine", "BlendError", "BlendOutputs", "BlendResult", "CharacterData",
-    "CheckpointError", "LoadedModel", "Schedule", "Subject", "SubjectError", "Timeline",
-    "blend_clips", "features_to_motion", "infer_mode", "load_checkpoint", "load_subject",
-    "make_engine", "slerp", "summary_lines", "write_outputs",
+    "BlendEngine",
+    "BlendError",
+    "BlendOutputs",
+    "BlendResult",
+    "CharacterData",
+    "CheckpointError",
+    "LoadedModel",
+    "Schedule",
+    "Subject",
+    "SubjectError",
+    "Timeline",
+    "blend_clips",
+    "features_to_motion",
+    "infer_mode",
+    "load_checkpoint",
+    "load_subject",
+    "make_engine",
+    "slerp",
+    "summary_lines",
+    "write_outputs",
 ]

@@ -28,8 +28,9 @@ class LoadedModel:
     def max_joints(self) -> int:
         return self.config.max_joints
 
-    def open_cache(self, override: str | Path | None = None, *, required: bool = False
-                   ) -> MotionCache | None:
+    def open_cache(
+        self, override: str | Path | None = None, *, required: bool = False
+    ) -> MotionCache | None:
         """The dataset cache: ``override``, else the training cache where the checkpoint says
         it was. None when that is gone and the checkpoint can do without it (it carries its
         characters' statistics); ``required`` (cached clips, evaluation) makes that an error."""
@@ -40,10 +41,15 @@ class LoadedModel:
             except CacheError as exc:
                 raise CacheError(f"the dataset cache cannot be used: {exc}") from None
         if required or not self.config.characters:
-            said = (f"its training cache {where} is not on this machine" if where else
-                    "it records no dataset cache")
-            raise CheckpointError(f"{self.path}: {said}; pass cache_dir=<a cache of its "
-                                  "dataset>" + ("" if required else " or BVH files"))
+            said = (
+                f"its training cache {where} is not on this machine"
+                if where
+                else "it records no dataset cache"
+            )
+            raise CheckpointError(
+                f"{self.path}: {said}; pass cache_dir=<a cache of its "
+                "dataset>" + ("" if required else " or BVH files")
+            )
         return None
 
 
@@ -57,29 +63,45 @@ def _config_from_run(path: Path) -> dict:
             net = OmegaConf.to_container(cfg.model.net, resolve=False)
             net.pop("_target_", None)
             data = cfg.data
-            cache = data.get("cache_dir") or str(Path(str(data.data_dir)) / "cache" / (
-                "zoo" if data.raw_dir == "zoo" else Path(str(data.raw_dir)).name))
-            return {k: v for k, v in {
-                "net": net, "diffusion_steps": int(cfg.model.diffusion_steps),
-                "cache_dir": cache, "embedder": data.get("embedder"),
-                "temporal_window": data.get("temporal_window"),
-                "tpose_row": data.get("tpose_row"), "max_joints": data.get("max_joints"),
-                "data_dir": str(data.data_dir)}.items() if v is not None}
-    raise CheckpointError(f"{path}: the checkpoint carries no model config and no config.yaml "
-                          "was found beside its run; it was not written by nmb_lightning.train")
+            cache = data.get("cache_dir") or str(
+                Path(str(data.data_dir))
+                / "cache"
+                / ("zoo" if data.raw_dir == "zoo" else Path(str(data.raw_dir)).name)
+            )
+            return {
+                k: v
+                for k, v in {
+                    "net": net,
+                    "diffusion_steps": int(cfg.model.diffusion_steps),
+                    "cache_dir": cache,
+                    "embedder": data.get("embedder"),
+                    "temporal_window": data.get("temporal_window"),
+                    "tpose_row": data.get("tpose_row"),
+                    "max_joints": data.get("max_joints"),
+                    "data_dir": str(data.data_dir),
+                }.items()
+                if v is not None
+            }
+    raise CheckpointError(
+        f"{path}: the checkpoint carries no model config and no config.yaml "
+        "was found beside its run; it was not written by nmb_lightning.train"
+    )
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> LoadedModel:
     """The network of ``path`` with its weights (EMA weights where the run averaged them)."""
     path = Path(path).expanduser()
     if not path.is_file():
-        raise CheckpointError(f"{path}: no such checkpoint (pass ckpt_path=<run>/checkpoints/"
-                              "last.ckpt)")
+        raise CheckpointError(
+            f"{path}: no such checkpoint (pass ckpt_path=<run>/checkpoints/last.ckpt)"
+        )
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # a truncated or foreign file: say so in one line
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: "
-                              f"{str(exc).splitlines()[0][:120]})") from None
+        raise CheckpointError(
+            f"{path}: not a readable checkpoint ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0][:120]})"
+        ) from None
     if "state_dict" not in ckpt:
         raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
     config = InferenceConfig.from_dict(ckpt.get("nmb") or _config_from_run(path))
@@ -91,7 +113,9 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> Loa
     try:
         net.load_state_dict(state)
     except RuntimeError as exc:
-        raise CheckpointError(f"{path}: weights do not fit the recorded model config "
-                              f"({str(exc).splitlines()[0][:160]})") from None
+        raise CheckpointError(
+            f"{path}: weights do not fit the recorded model config "
+            f"({str(exc).splitlines()[0][:160]})"
+        ) from None
     net.to(device).eval()
     return LoadedModel(net, config, path)

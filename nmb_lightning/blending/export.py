@@ -30,9 +30,16 @@ class Exported:
     seconds: float
 
 
-def features_to_motion(features: np.ndarray, character: CharacterData, *, frame_time: float,
-                       mode: str = "hybrid", space: str = "canonical",
-                       refine_steps: int = 0, source: str | None = None) -> Exported:
+def features_to_motion(
+    features: np.ndarray,
+    character: CharacterData,
+    *,
+    frame_time: float,
+    mode: str = "hybrid",
+    space: str = "canonical",
+    refine_steps: int = 0,
+    source: str | None = None,
+) -> Exported:
     """A Motion with the character's real joint names from features (T, J, 13)."""
     check_mode(mode)
     if space not in SPACES:
@@ -44,21 +51,27 @@ def features_to_motion(features: np.ndarray, character: CharacterData, *, frame_
     motion = canonical_motion(r, rec.joint_names, a["parents"], a["offsets"], frame_time, source)
     if space == "original":
         if "facing" not in a:
-            raise ValueError(f"{character.name}: the cache predates original-space export "
-                             "(re-run preprocessing)")
-        motion = to_original_space(motion, a["raw_offsets"], a["rest_rotations"], a["facing"],
-                                   rec.scale, rec.ground)
+            raise ValueError(
+                f"{character.name}: the cache predates original-space export (re-run preprocessing)"
+            )
+        motion = to_original_space(
+            motion, a["raw_offsets"], a["rest_rotations"], a["facing"], rec.scale, rec.ground
+        )
     return Exported(motion, r, time.perf_counter() - t0)
 
 
-def write_outputs(out_dir: Path, stem: str, exported: Exported, features: np.ndarray,
-                  zones: dict) -> dict[str, Path]:
+def write_outputs(
+    out_dir: Path, stem: str, exported: Exported, features: np.ndarray, zones: dict
+) -> dict[str, Path]:
     """``<stem>.bvh``, ``<stem>.npy`` (features) and ``<stem>.zones.json``, atomically."""
     from ..data.cache import save_npy
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {"bvh": out_dir / f"{stem}.bvh", "npy": out_dir / f"{stem}.npy",
-             "zones": out_dir / f"{stem}.zones.json"}
+    paths = {
+        "bvh": out_dir / f"{stem}.bvh",
+        "npy": out_dir / f"{stem}.npy",
+        "zones": out_dir / f"{stem}.zones.json",
+    }
     save_bvh(exported.motion, paths["bvh"])
     save_npy(paths["npy"], features.astype(np.float32))
     atomic_write_text(paths["zones"], json.dumps(zones, indent=1) + "\n")

@@ -49,15 +49,24 @@ def ground_truth_index(cache: MotionCache, zoo_dir: str | Path | None = None) ->
     return path if path.is_file() else None
 
 
-def evaluate(model: LoadedModel, cache: MotionCache, *, steps: int = 20, seed: int = 0,
-             limit: int | None = None, zoo_dir: str | Path | None = None,
-             spacing: str = "ddim", device: str = "cpu") -> dict:
+def evaluate(
+    model: LoadedModel,
+    cache: MotionCache,
+    *,
+    steps: int = 20,
+    seed: int = 0,
+    limit: int | None = None,
+    zoo_dir: str | Path | None = None,
+    spacing: str = "ddim",
+    device: str = "cpu",
+) -> dict:
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
     conditions)."""
     index_path = ground_truth_index(cache, zoo_dir)
     if index_path is None:
-        raise FileNotFoundError(f"{cache.root}: not a zoo cache (no ground_truth/index.json "
-                                "beside its raw data)")
+        raise FileNotFoundError(
+            f"{cache.root}: not a zoo cache (no ground_truth/index.json beside its raw data)"
+        )
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
     tables = (str(raw / "face_joints.tsv"),)
@@ -66,12 +75,16 @@ def evaluate(model: LoadedModel, cache: MotionCache, *, steps: int = 20, seed: i
     for entry in index["entries"][:limit]:
         t0 = time.perf_counter()
         if entry["kind"] == "retarget":
-            src = subject_from_raw(raw / entry["src_clip"],
-                                   character_data(cache, entry["src_character"]), raw,
-                                   face_tables=tables)
+            src = subject_from_raw(
+                raw / entry["src_clip"],
+                character_data(cache, entry["src_character"]),
+                raw,
+                face_tables=tables,
+            )
             ref_data = character_data(cache, entry["tgt_character"])
-            ref = subject_from_raw(raw / ref_data.record.rest_source, ref_data, raw,
-                                   face_tables=tables)
+            ref = subject_from_raw(
+                raw / ref_data.record.rest_source, ref_data, raw, face_tables=tables
+            )
             res = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed)
         else:
             data = character_data(cache, entry["character"])
@@ -82,17 +95,23 @@ def evaluate(model: LoadedModel, cache: MotionCache, *, steps: int = 20, seed: i
         canon, truth_feats = character.process(read_clip(raw / entry["gt"]))
         truth = canon.global_positions()
         a = ref.character.arrays
-        row = {"kind": entry["kind"], "gt": entry["gt"], "joints": ref.character.n_joints,
-               "frames": res.timeline.n_out, "seconds": time.perf_counter() - t0}
+        row = {
+            "kind": entry["kind"],
+            "gt": entry["gt"],
+            "joints": ref.character.n_joints,
+            "frames": res.timeline.n_out,
+            "seconds": time.perf_counter() - t0,
+        }
         for mode in MODES:
             gen = reconstruct(res.features[0], a["parents"], a["offsets"], mode)
             ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
-            row[mode] = {**joint_errors(gen.positions, truth), "self": gen.position_error,
-                         "rot": _rotation_error(gen.local_rotations, canon.rotations,
-                                                a["parents"]),
-                         "exact": joint_errors(ex.positions, truth)["rr"],
-                         "exact_rot": _rotation_error(ex.local_rotations, canon.rotations,
-                                                      a["parents"])}
+            row[mode] = {
+                **joint_errors(gen.positions, truth),
+                "self": gen.position_error,
+                "rot": _rotation_error(gen.local_rotations, canon.rotations, a["parents"]),
+                "exact": joint_errors(ex.positions, truth)["rr"],
+                "exact_rot": _rotation_error(ex.local_rotations, canon.rotations, a["parents"]),
+            }
         rows.append(row)
         print(_row_line(row), flush=True)
     summary = {}
@@ -100,10 +119,17 @@ def evaluate(model: LoadedModel, cache: MotionCache, *, steps: int = 20, seed: i
         sel = [r for r in rows if r["kind"] == kind]
         if sel:
             keys = ("rr", "world", "self", "rot", "exact", "exact_rot")
-            summary[kind] = {m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys}
-                             for m in MODES}
-    return {"checkpoint": str(model.path), "steps": steps, "spacing": spacing, "seed": seed,
-            "rows": rows, "summary": summary}
+            summary[kind] = {
+                m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys} for m in MODES
+            }
+    return {
+        "checkpoint": str(model.path),
+        "steps": steps,
+        "spacing": spacing,
+        "seed": seed,
+        "rows": rows,
+        "summary": summary,
+    }
 
 
 def _row_line(r: dict) -> str:
@@ -112,56 +138,83 @@ def _row_line(r: dict) -> str:
 
 
 def table(result: dict) -> str:
-    lines = ["| setting | mode | joint error vs GT, root-relative | world | rotation error vs "
-             "GT (deg) | joints to generated positions | floor: joints / rotations from exact "
-             "features |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| setting | mode | joint error vs GT, root-relative | world | rotation error vs "
+        "GT (deg) | joints to generated positions | floor: joints / rotations from exact "
+        "features |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for kind, by_mode in result["summary"].items():
         for m, v in by_mode.items():
-            lines.append(f"| {kind} | {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['rot']:.1f} "
-                         f"| {v['self']:.4f} | {v['exact']:.1e} / {v['exact_rot']:.2f} |")
+            lines.append(
+                f"| {kind} | {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['rot']:.1f} "
+                f"| {v['self']:.4f} | {v['exact']:.1e} / {v['exact_rot']:.2f} |"
+            )
     return "\n".join(lines)
 
 
 def markdown(results: list[dict]) -> str:
     """A report of one or more runs (e.g. 100 and 20 steps) for ``reports/``."""
-    out = ["# Blending and retargeting against the zoo's ground truth", "",
-           "Generated by `python -m nmb_lightning.blending.groundtruth CKPT --steps N --out "
-           "F.json` and rendered with `--render F.json ... --markdown` (this file). Errors are "
-           "in canonical units (mean bone length 0.209); `rr` removes the root's x/z per frame; "
-           "rotation errors are geodesic angles of the global rotations of joints with children.",
-           ""]
+    out = [
+        "# Blending and retargeting against the zoo's ground truth",
+        "",
+        "Generated by `python -m nmb_lightning.blending.groundtruth CKPT --steps N --out "
+        "F.json` and rendered with `--render F.json ... --markdown` (this file). Errors are "
+        "in canonical units (mean bone length 0.209); `rr` removes the root's x/z per frame; "
+        "rotation errors are geodesic angles of the global rotations of joints with children.",
+        "",
+    ]
     for res in results:
         secs = [r["seconds"] for r in res["rows"]]
         spacing = "" if res["steps"] == 100 else f", {res.get('spacing', 'even')} spacing"
-        made = (f" Code {res['git']}; command `{res['command']}`." if res.get("git") else "")
-        out += [f"## {res['steps']} diffusion steps{spacing}", "",
-                f"Checkpoint `{res['checkpoint']}`, seed {res['seed']}, {len(res['rows'])} "
-                f"ground-truth clips, median {float(np.median(secs)):.1f} s per clip "
-                f"(inversion + sampling + three reconstructions, 2-core CPU).{made}", "",
-                table(res), "", "| clip | joints | frames | positions_ik rr | rotations rr | "
-                "hybrid rr | hybrid rotation (deg) |", "|---|---|---|---|---|---|---|"]
+        made = f" Code {res['git']}; command `{res['command']}`." if res.get("git") else ""
+        out += [
+            f"## {res['steps']} diffusion steps{spacing}",
+            "",
+            f"Checkpoint `{res['checkpoint']}`, seed {res['seed']}, {len(res['rows'])} "
+            f"ground-truth clips, median {float(np.median(secs)):.1f} s per clip "
+            f"(inversion + sampling + three reconstructions, 2-core CPU).{made}",
+            "",
+            table(res),
+            "",
+            "| clip | joints | frames | positions_ik rr | rotations rr | "
+            "hybrid rr | hybrid rotation (deg) |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for r in res["rows"]:
-            out.append(f"| {Path(r['gt']).stem} | {r['joints']} | {r['frames']} | "
-                       f"{r['positions_ik']['rr']:.3f} | {r['rotations']['rr']:.3f} | "
-                       f"{r['hybrid']['rr']:.3f} | {r['hybrid']['rot']:.1f} |")
+            out.append(
+                f"| {Path(r['gt']).stem} | {r['joints']} | {r['frames']} | "
+                f"{r['positions_ik']['rr']:.3f} | {r['rotations']['rr']:.3f} | "
+                f"{r['hybrid']['rr']:.3f} | {r['hybrid']['rot']:.1f} |"
+            )
         out.append("")
     return "\n".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m nmb_lightning.blending.groundtruth",
-                                description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.blending.groundtruth", description=__doc__.split("\n")[0]
+    )
     p.add_argument("ckpt", nargs="?")
     p.add_argument("--steps", type=int, default=20)
-    p.add_argument("--spacing", choices=("ddim", "even"), default="ddim",
-                   help="which of the 100 steps a shorter chain keeps (default: the reference's)")
+    p.add_argument(
+        "--spacing",
+        choices=("ddim", "even"),
+        default="ddim",
+        help="which of the 100 steps a shorter chain keeps (default: the reference's)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--cache-dir", default=None, help="the zoo cache (default: the training one)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--out", type=Path, default=None)
-    p.add_argument("--render", type=Path, nargs="+", default=None,
-                   help="saved --out JSON files to render instead of running")
+    p.add_argument(
+        "--render",
+        type=Path,
+        nargs="+",
+        default=None,
+        help="saved --out JSON files to render instead of running",
+    )
     p.add_argument("--markdown", type=Path, default=None, help="write a markdown report")
     a = p.parse_args(argv)
     from ..cli import run_user_task
@@ -181,8 +234,15 @@ def main(argv: list[str] | None = None) -> int:
         from ..sweeps.jobs import provenance
 
         model = load_checkpoint(a.ckpt, a.device)
-        res = evaluate(model, model.open_cache(a.cache_dir, required=True), steps=a.steps,
-                       seed=a.seed, limit=a.limit, spacing=a.spacing, device=a.device)
+        res = evaluate(
+            model,
+            model.open_cache(a.cache_dir, required=True),
+            steps=a.steps,
+            seed=a.seed,
+            limit=a.limit,
+            spacing=a.spacing,
+            device=a.device,
+        )
         res.update(provenance("nmb_lightning.blending.groundtruth", argv))
         print(table(res))
         if a.out:

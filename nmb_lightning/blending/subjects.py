@@ -50,7 +50,8 @@ class CharacterData:
 
     def same_skeleton(self, other: CharacterData) -> bool:
         return self.record.joint_names == other.record.joint_names and np.array_equal(
-            self.parents, other.parents)
+            self.parents, other.parents
+        )
 
 
 @dataclass
@@ -73,44 +74,68 @@ class Subject:
         """A dataset-style sample (normalised) for :func:`~nmb_lightning.data.collate_motion`."""
         c = self.character
         x = self.features if features is None else features
-        return {"motion": normalize(x, c.mean, c.std).astype(np.float32),
-                "rest": normalize(c.arrays["rest_features"], c.mean, c.std).astype(np.float32),
-                "names": c.names, "mean": c.mean, "std": c.std,
-                "relations": c.arrays["relations"].astype(np.int64),
-                "distances": c.arrays["distances"].astype(np.int64), "crop_start": 0,
-                "character": c.name, "clip": self.clip or "<rest pose>",
-                "source": self.source or c.name}
+        return {
+            "motion": normalize(x, c.mean, c.std).astype(np.float32),
+            "rest": normalize(c.arrays["rest_features"], c.mean, c.std).astype(np.float32),
+            "names": c.names,
+            "mean": c.mean,
+            "std": c.std,
+            "relations": c.arrays["relations"].astype(np.int64),
+            "distances": c.arrays["distances"].astype(np.int64),
+            "crop_start": 0,
+            "character": c.name,
+            "clip": self.clip or "<rest pose>",
+            "source": self.source or c.name,
+        }
 
 
 class SubjectError(ValueError):
     """A clip reference that names nothing usable."""
 
 
-def character_data(cache: MotionCache, name: str,
-                   trained: Mapping[str, CharacterStats] | None = None) -> CharacterData:
+def character_data(
+    cache: MotionCache, name: str, trained: Mapping[str, CharacterStats] | None = None
+) -> CharacterData:
     """A cached character's conditions; ``trained``: the model's characters, whose
     normalisation wins for the same skeleton (a side cache of a trained character's BVH)."""
     rec = cache.characters[name]
     stats = trained_stats(trained or {}, name, rec.joint_names, rec.arrays["parents"])
     mean, std = (stats.mean, stats.std) if stats else (rec.arrays["mean"], rec.arrays["std"])
-    return CharacterData(name, rec, cache.name_embeddings(name), mean.astype(np.float32),
-                         std.astype(np.float32))
+    return CharacterData(
+        name, rec, cache.name_embeddings(name), mean.astype(np.float32), std.astype(np.float32)
+    )
 
 
 def cache_stats(cache: MotionCache) -> dict[str, CharacterStats]:
     """A cache's characters as training statistics (checkpoints that do not carry theirs)."""
-    return {n: CharacterStats(tuple(r.joint_names), tuple(int(p) for p in r.arrays["parents"]),
-                              r.arrays["mean"], r.arrays["std"])
-            for n, r in cache.characters.items()}
+    return {
+        n: CharacterStats(
+            tuple(r.joint_names),
+            tuple(int(p) for p in r.arrays["parents"]),
+            r.arrays["mean"],
+            r.arrays["std"],
+        )
+        for n, r in cache.characters.items()
+    }
 
 
-def cached_subject(cache: MotionCache, character: str, stem: str, *,
-                   data: CharacterData | None = None, source: str | None = None) -> Subject:
+def cached_subject(
+    cache: MotionCache,
+    character: str,
+    stem: str,
+    *,
+    data: CharacterData | None = None,
+    source: str | None = None,
+) -> Subject:
     """A clip of the cache as a subject (``data``: the character's conditions, if at hand)."""
     clip = next(c for c in cache.characters[character].clips if c.stem == stem)
-    return Subject(data or character_data(cache, character),
-                   cache.load_clip(character, stem).astype(np.float64), stem, clip.frame_time,
-                   source or f"{cache.root}/{character}/{stem}")
+    return Subject(
+        data or character_data(cache, character),
+        cache.load_clip(character, stem).astype(np.float64),
+        stem,
+        clip.frame_time,
+        source or f"{cache.root}/{character}/{stem}",
+    )
 
 
 def find_cached_clip(cache: MotionCache, spec: str) -> tuple[str, str] | None:
@@ -125,9 +150,15 @@ def find_cached_clip(cache: MotionCache, spec: str) -> tuple[str, str] | None:
     return hits[0] if len(hits) == 1 else None
 
 
-def load_subject(spec: str, cache: MotionCache | None, *, side_cache_root: Path,
-                 trained: Mapping[str, CharacterStats] | None = None,
-                 face_joints: list[str] | None = None, embedder: str = "minilm") -> Subject:
+def load_subject(
+    spec: str,
+    cache: MotionCache | None,
+    *,
+    side_cache_root: Path,
+    trained: Mapping[str, CharacterStats] | None = None,
+    face_joints: list[str] | None = None,
+    embedder: str = "minilm",
+) -> Subject:
     """Resolve a clip reference (see the module docstring). ``cache`` None: no dataset cache
     at hand, only BVH files resolve; ``trained``: the model's characters (their
     normalisation), default the cache's."""
@@ -137,26 +168,36 @@ def load_subject(spec: str, cache: MotionCache | None, *, side_cache_root: Path,
     if cache is None:
         if path.suffix.lower() == ".bvh" or path.exists():
             return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
-        raise SubjectError(f"{spec}: not a BVH file, and no dataset cache is at hand for cached "
-                           "clips or characters (pass cache_dir=<the training cache>)")
+        raise SubjectError(
+            f"{spec}: not a BVH file, and no dataset cache is at hand for cached "
+            "clips or characters (pass cache_dir=<the training cache>)"
+        )
     hit = find_cached_clip(cache, spec)
     if hit is not None:
         return cached_subject(cache, *hit)
     if spec in cache.characters:
         data = character_data(cache, spec)
-        rest = np.repeat(data.arrays["rest_features"][None].astype(np.float64),
-                         REST_ONLY_FRAMES, axis=0)
+        rest = np.repeat(
+            data.arrays["rest_features"][None].astype(np.float64), REST_ONLY_FRAMES, axis=0
+        )
         ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
         return Subject(data, rest, None, ft, f"{spec} rest pose")
     if path.suffix.lower() == ".bvh" or path.exists():
         return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
     names = ", ".join(sorted(cache.characters)[:8])
-    raise SubjectError(f"{spec}: not a BVH file, a cached clip (Character/stem) or a character "
-                       f"of {cache.root} (e.g. {names})")
+    raise SubjectError(
+        f"{spec}: not a BVH file, a cached clip (Character/stem) or a character "
+        f"of {cache.root} (e.g. {names})"
+    )
 
 
-def _subject_from_bvh(path: Path, trained: Mapping[str, CharacterStats], side_root: Path,
-                      face_joints: list[str] | None, embedder: str) -> Subject:
+def _subject_from_bvh(
+    path: Path,
+    trained: Mapping[str, CharacterStats],
+    side_root: Path,
+    face_joints: list[str] | None,
+    embedder: str,
+) -> Subject:
     if path.is_dir():
         raise SubjectError(f"{path}: is a directory, not a BVH file")
     if not path.is_file():
@@ -171,36 +212,53 @@ def _subject_from_bvh(path: Path, trained: Mapping[str, CharacterStats], side_ro
         same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
     if same:
         try:
-            return _prepared(path, folder, folder.name, trained, side_root, face_joints,
-                             embedder)
+            return _prepared(path, folder, folder.name, trained, side_root, face_joints, embedder)
         except _OtherSkeleton:
             pass
     # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
     # its own first frame giving the rest pose
-    alone = side_root / "files" / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[
-            :12] / path.stem
+    alone = (
+        side_root
+        / "files"
+        / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]
+        / path.stem
+    )
     alone.mkdir(parents=True, exist_ok=True)
     link = alone / path.name
     if not link.exists():
         link.symlink_to(path.resolve())
-    return _prepared(link, alone, path.stem, trained, side_root, face_joints, embedder,
-                     shown=path)
+    return _prepared(link, alone, path.stem, trained, side_root, face_joints, embedder, shown=path)
 
 
 class _OtherSkeleton(Exception):
     pass
 
 
-def _prepared(path: Path, folder: Path, name: str, trained: Mapping[str, CharacterStats],
-              side_root: Path, face_joints: list[str] | None, embedder: str,
-              shown: Path | None = None) -> Subject:
+def _prepared(
+    path: Path,
+    folder: Path,
+    name: str,
+    trained: Mapping[str, CharacterStats],
+    side_root: Path,
+    face_joints: list[str] | None,
+    embedder: str,
+    shown: Path | None = None,
+) -> Subject:
     from ..data.preprocess import preprocess
 
     shown = shown or path
     key = hashlib.sha256(f"{folder}|{face_joints}".encode()).hexdigest()[:12]
     side = side_root / f"{name}-{key}"
-    preprocess(folder, side, embedder=embedder, character=name, face_joints=face_joints,
-               keep_bvh=False, progress=False, overwrite=True)
+    preprocess(
+        folder,
+        side,
+        embedder=embedder,
+        character=name,
+        face_joints=face_joints,
+        keep_bvh=False,
+        progress=False,
+        overwrite=True,
+    )
     side_cache = open_cache(side)
     skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
     if path.name in skipped:  # the file's own problem first: it says the most
@@ -216,17 +274,23 @@ def _prepared(path: Path, folder: Path, name: str, trained: Mapping[str, Charact
     return sub
 
 
-def subject_from_raw(path: Path, data: CharacterData, raw_dir: Path, *,
-                     face_joints: list[str] | None = None,
-                     face_tables: tuple[str, ...] = ()) -> Subject:
+def subject_from_raw(
+    path: Path,
+    data: CharacterData,
+    raw_dir: Path,
+    *,
+    face_joints: list[str] | None = None,
+    face_tables: tuple[str, ...] = (),
+) -> Subject:
     """A whole raw BVH clip (no 200-frame slicing) of a cached character, canonicalised
     against the character's rest clip found under ``raw_dir``."""
     from ..motion import Character, read_clip
 
     rec = data.record
     rest = read_clip(Path(raw_dir) / rec.rest_source)
-    character = Character.from_rest_clip(rest, data.name, face_joints, face_tables=face_tables,
-                                         group=rec.group)
+    character = Character.from_rest_clip(
+        rest, data.name, face_joints, face_tables=face_tables, group=rec.group
+    )
     motion = read_clip(path)
     if motion.n_frames < 3:
         raise SubjectError(f"{path}: {motion.n_frames} frame(s); a clip needs at least 3")
@@ -234,8 +298,14 @@ def subject_from_raw(path: Path, data: CharacterData, raw_dir: Path, *,
         feats = character.features(motion)
     except ValueError as exc:
         raise SubjectError(f"{path}: {exc}") from None
-    return Subject(data, feats, Path(path).stem, motion.frame_time, str(path),
-                   {"character": character, "motion": motion})
+    return Subject(
+        data,
+        feats,
+        Path(path).stem,
+        motion.frame_time,
+        str(path),
+        {"character": character, "motion": motion},
+    )
 
 
 def crop(subject: Subject, frames: list[int] | tuple[int, int] | None) -> Subject:
@@ -244,7 +314,14 @@ def crop(subject: Subject, frames: list[int] | tuple[int, int] | None) -> Subjec
         return subject
     start, stop = int(frames[0]), int(frames[1])
     if not 0 <= start < stop <= subject.n_frames:
-        raise SubjectError(f"{subject.source}: range [{start}, {stop}) is outside its "
-                           f"{subject.n_frames} frames")
-    return Subject(subject.character, subject.features[start:stop], subject.clip,
-                   subject.frame_time, f"{subject.source}[{start}:{stop}]", subject.extra)
+        raise SubjectError(
+            f"{subject.source}: range [{start}, {stop}) is outside its {subject.n_frames} frames"
+        )
+    return Subject(
+        subject.character,
+        subject.features[start:stop],
+        subject.clip,
+        subject.frame_time,
+        f"{subject.source}[{start}:{stop}]",
+        subject.extra,
+    )

@@ -27,8 +27,10 @@ class Timeline:
         if self.mode != "retarget":
             short = min(self.n_ref, self.n_tgt)
             if not 1 <= self.overlap <= short:
-                raise ValueError(f"overlap {self.overlap} must be between 1 and the shorter "
-                                 f"clip's length ({short} frames)")
+                raise ValueError(
+                    f"overlap {self.overlap} must be between 1 and the shorter "
+                    f"clip's length ({short} frames)"
+                )
 
     @property
     def tgt_s(self) -> int:
@@ -55,8 +57,13 @@ class Timeline:
     def zones(self) -> dict:
         """The zones JSON written next to each output."""
         s, e = self.transition
-        return {"mode": self.mode, "frames": self.n_out,
-                "ref": [0, 0 if self.mode == "retarget" else self.n_ref],
-                "tgt": [self.tgt_s, self.tgt_s + self.n_tgt], "overlap": [s, e],
-                "pre": [0, s], "post": [e, self.n_out],
-                "same_skeleton": self.mode == "in_skel"}
+        return {
+            "mode": self.mode,
+            "frames": self.n_out,
+            "ref": [0, 0 if self.mode == "retarget" else self.n_ref],
+            "tgt": [self.tgt_s, self.tgt_s + self.n_tgt],
+            "overlap": [s, e],
+            "pre": [0, s],
+            "post": [e, self.n_out],
+            "same_skeleton": self.mode == "in_skel",
+        }

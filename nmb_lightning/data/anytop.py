@@ -47,8 +47,14 @@ def character_of_stem(stem: str) -> str:
     return stem.split("_", 1)[0]
 
 
-def import_anytop(src: str | Path, out_dir: str | Path, *, subset: str = "all",
-                  embedder: str = "minilm", overwrite: bool = False) -> Summary:
+def import_anytop(
+    src: str | Path,
+    out_dir: str | Path,
+    *,
+    subset: str = "all",
+    embedder: str = "minilm",
+    overwrite: bool = False,
+) -> Summary:
     t0 = time.perf_counter()
     src, out_dir = Path(src).expanduser().resolve(), Path(out_dir).expanduser()
     try:
@@ -70,8 +76,11 @@ def import_anytop(src: str | Path, out_dir: str | Path, *, subset: str = "all",
         digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:32]
         cdir = character_dir(out_dir, name)
         shutil.rmtree(cdir, ignore_errors=True)
-        skel = Skeleton(list(c["joints_names"]), np.asarray(c["parents"]),
-                        np.asarray(c["offsets"], dtype=np.float64))
+        skel = Skeleton(
+            list(c["joints_names"]),
+            np.asarray(c["parents"]),
+            np.asarray(c["offsets"], dtype=np.float64),
+        )
         clips, feats, skipped = [], [], []
         for f in files:
             x = np.load(f)
@@ -84,29 +93,48 @@ def import_anytop(src: str | Path, out_dir: str | Path, *, subset: str = "all",
         if not clips:
             results.append(CharacterResult(name, "empty", skipped=skipped, reason="no clip fits"))
             continue
-        mean, std = (np.asarray(c["mean"]), np.asarray(c["std"])) if "mean" in c else (
-            pooled_stats(feats))
+        mean, std = (
+            (np.asarray(c["mean"]), np.asarray(c["std"])) if "mean" in c else (pooled_stats(feats))
+        )
         face = list(c.get("face_joints") or truebones_characters().get(name).face_indices)
         foot = list(c.get("foot_indices") or foot_joints_for(skel, name))
         rec = CharacterRecord(
-            name=name, group=groups.get(name, "unknown"), joint_names=list(skel.names),
-            clean_names=[clean_joint_name(n) for n in skel.names], face_joints=face,
-            foot_joints=foot, kinematic_chains=[list(ch) for ch in c.get(
-                "kinematic_chains", skel.kinematic_chains())],
-            scale=float(c.get("scale_factor", 1.0)), ground=float(c.get("ground_height", 0.0)),
-            yaw_deg=-90.0 if name == "Anaconda" else 0.0, rest_source="cond.npy", clips=clips,
+            name=name,
+            group=groups.get(name, "unknown"),
+            joint_names=list(skel.names),
+            clean_names=[clean_joint_name(n) for n in skel.names],
+            face_joints=face,
+            foot_joints=foot,
+            kinematic_chains=[
+                list(ch) for ch in c.get("kinematic_chains", skel.kinematic_chains())
+            ],
+            scale=float(c.get("scale_factor", 1.0)),
+            ground=float(c.get("ground_height", 0.0)),
+            yaw_deg=-90.0 if name == "Anaconda" else 0.0,
+            rest_source="cond.npy",
+            clips=clips,
             input_hash=digest,
-            arrays={"parents": skel.parents, "offsets": skel.offsets,
-                    "rest_features": np.asarray(c["tpos_first_frame"], dtype=np.float32),
-                    "relations": np.asarray(c["joint_relations"]).astype(np.int8),
-                    "distances": np.asarray(c["joints_graph_dist"]).astype(np.int8),
-                    "mean": mean.astype(np.float32), "std": std.astype(np.float32)})
+            arrays={
+                "parents": skel.parents,
+                "offsets": skel.offsets,
+                "rest_features": np.asarray(c["tpos_first_frame"], dtype=np.float32),
+                "relations": np.asarray(c["joint_relations"]).astype(np.int8),
+                "distances": np.asarray(c["joints_graph_dist"]).astype(np.int8),
+                "mean": mean.astype(np.float32),
+                "std": std.astype(np.float32),
+            },
+        )
         write_character(out_dir, rec)
         good[name] = digest
-        results.append(CharacterResult(name, "done", len(clips), sum(len(x) for x in feats),
-                                       skipped, input_hash=digest))
+        results.append(
+            CharacterResult(
+                name, "done", len(clips), sum(len(x) for x in feats), skipped, input_hash=digest
+            )
+        )
     _update_name_embeddings(out_dir, list(good), emb)
-    manifest = {**build_manifest(settings, src, subset, results, good),
-                "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    manifest = {
+        **build_manifest(settings, src, subset, results, good),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
     atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return Summary(out_dir, results, time.perf_counter() - t0, True)

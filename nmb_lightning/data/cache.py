@@ -109,10 +109,12 @@ def read_character(root: Path, name: str) -> CharacterRecord:
         with np.load(d / SKELETON_FILE) as z:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
-        raise CacheError(f"{d}: character record unreadable ({exc}); re-run preprocessing "
-                         "to repair the cache") from None
-    meta["clips"] = [ClipRecord(**{**c, "frame_range": tuple(c["frame_range"])})
-                     for c in meta["clips"]]
+        raise CacheError(
+            f"{d}: character record unreadable ({exc}); re-run preprocessing to repair the cache"
+        ) from None
+    meta["clips"] = [
+        ClipRecord(**{**c, "frame_range": tuple(c["frame_range"])}) for c in meta["clips"]
+    ]
     return CharacterRecord(**meta, arrays=arrays)
 
 
@@ -140,8 +142,10 @@ class MotionCache:
 
 def rebuild_hint(manifest: dict | None, root: Path) -> str:
     raw = (manifest or {}).get("raw_dir", "<raw folder>")
-    return (f"rebuild it with: python -m nmb_lightning.preprocess raw_dir={raw} out_dir={root} "
-            "overwrite=true")
+    return (
+        f"rebuild it with: python -m nmb_lightning.preprocess raw_dir={raw} out_dir={root} "
+        "overwrite=true"
+    )
 
 
 def open_cache(root: str | Path, expect: dict | None = None) -> MotionCache:
@@ -150,38 +154,50 @@ def open_cache(root: str | Path, expect: dict | None = None) -> MotionCache:
     root = Path(root).expanduser()
     path = root / MANIFEST
     if not path.exists():
-        raise CacheError(f"{root}: no dataset cache here (no {MANIFEST}); create it with: "
-                         f"python -m nmb_lightning.preprocess raw_dir=<raw folder> out_dir={root}")
+        raise CacheError(
+            f"{root}: no dataset cache here (no {MANIFEST}); create it with: "
+            f"python -m nmb_lightning.preprocess raw_dir=<raw folder> out_dir={root}"
+        )
     try:
         manifest = json.loads(path.read_text())
     except ValueError as exc:
         hint = rebuild_hint(None, root)
         raise CacheError(f"{path}: unreadable manifest ({exc}); {hint}") from None
     if manifest.get("format") != CACHE_FORMAT or manifest.get("version") != CACHE_VERSION:
-        raise CacheError(f"{root}: cache format {manifest.get('format')} v"
-                         f"{manifest.get('version')} is not v{CACHE_VERSION} (made by "
-                         f"nmb-lightning {manifest.get('code_version')}, this is {__version__}); "
-                         f"{rebuild_hint(manifest, root)}")
+        raise CacheError(
+            f"{root}: cache format {manifest.get('format')} v"
+            f"{manifest.get('version')} is not v{CACHE_VERSION} (made by "
+            f"nmb-lightning {manifest.get('code_version')}, this is {__version__}); "
+            f"{rebuild_hint(manifest, root)}"
+        )
     if not manifest.get("complete"):
-        raise CacheError(f"{root}: the preprocessing run that made this cache did not finish; "
-                         "re-run the same preprocess command to complete it")
+        raise CacheError(
+            f"{root}: the preprocessing run that made this cache did not finish; "
+            "re-run the same preprocess command to complete it"
+        )
     for key, want in (expect or {}).items():
         have = manifest["settings"].get(key)
         if have != want:
-            raise CacheError(f"{root}: cache made with {key}={have!r}, this run needs {want!r}; "
-                             f"{rebuild_hint(manifest, root)}")
+            raise CacheError(
+                f"{root}: cache made with {key}={have!r}, this run needs {want!r}; "
+                f"{rebuild_hint(manifest, root)}"
+            )
     chars = {}
     for name, h in manifest["characters"].items():
         rec = read_character(root, name)
         if rec.input_hash != h:
-            raise CacheError(f"{character_dir(root, name)}: record does not match the manifest "
-                             "(an interrupted run?); re-run the same preprocess command")
+            raise CacheError(
+                f"{character_dir(root, name)}: record does not match the manifest "
+                "(an interrupted run?); re-run the same preprocess command"
+            )
         chars[name] = rec
     try:
         with np.load(root / NAMES_FILE) as z:
             keys = [str(k) for k in z["names"]]
             vecs = z["vectors"]
     except (OSError, KeyError, ValueError) as exc:
-        raise CacheError(f"{root / NAMES_FILE}: name embeddings unreadable ({exc}); "
-                         "re-run the same preprocess command") from None
+        raise CacheError(
+            f"{root / NAMES_FILE}: name embeddings unreadable ({exc}); "
+            "re-run the same preprocess command"
+        ) from None
     return MotionCache(root, manifest, chars, dict(zip(keys, vecs, strict=True)))

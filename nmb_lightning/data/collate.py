@@ -41,9 +41,15 @@ class MotionBatch:
 
     def condition(self) -> dict:
         """The skeleton conditions the networks read (``cond`` of the model's forward)."""
-        return {"rest": self.rest, "names": self.names, "relations": self.relations,
-                "distances": self.distances, "joint_mask": self.joint_mask,
-                "temporal_mask": self.temporal_mask, "crop_start": self.crop_start}
+        return {
+            "rest": self.rest,
+            "names": self.names,
+            "relations": self.relations,
+            "distances": self.distances,
+            "joint_mask": self.joint_mask,
+            "temporal_mask": self.temporal_mask,
+            "crop_start": self.crop_start,
+        }
 
     @property
     def spatial_mask(self) -> torch.Tensor:
@@ -51,8 +57,9 @@ class MotionBatch:
         return self.joint_mask[:, :, None] & self.joint_mask[:, None, :]
 
 
-def temporal_window_mask(lengths: torch.Tensor, n_frames: int, window: int = 31,
-                         tpose_row: str = "self") -> torch.Tensor:
+def temporal_window_mask(
+    lengths: torch.Tensor, n_frames: int, window: int = 31, tpose_row: str = "self"
+) -> torch.Tensor:
     """(B, T+1, T+1) bool; row i attends columns [i-m, i+m+1] (m = window // 2, so 15 back and
     16 forward as in the reference), every row sees the T-pose column 0, padded frames see
     nothing real. ``tpose_row``: "self" (NMB: the T-pose token attends only itself) or
@@ -102,7 +109,19 @@ def collate_motion(samples: list[dict], window: int = 31, tpose_row: str = "self
         frame_mask[i, :t] = True
         lengths[i], n_joints[i], crop_start[i] = t, j, s["crop_start"]
     return MotionBatch(
-        motion, rest, names, relations, distances, mean, std, joint_mask, frame_mask, lengths,
-        n_joints, crop_start, temporal_window_mask(lengths, n_t, window, tpose_row),
-        [s["character"] for s in samples], [s["clip"] for s in samples],
+        motion,
+        rest,
+        names,
+        relations,
+        distances,
+        mean,
+        std,
+        joint_mask,
+        frame_mask,
+        lengths,
+        n_joints,
+        crop_start,
+        temporal_window_mask(lengths, n_t, window, tpose_row),
+        [s["character"] for s in samples],
+        [s["clip"] for s in samples],
     )

@@ -58,20 +58,38 @@ class MotionDataModule(L.LightningDataModule):
     ``use_distributed_sampler=False``: the sampler shards by rank itself.
     """
 
-    def __init__(self, raw_dir: str | None = "zoo", cache_dir: str | None = None,
-                 data_dir: str | None = None, zoo_seed: int = 0, subset: str = "all",
-                 embedder: str = "minilm", batch_size: int = 10, crop: int = 40,
-                 min_frames: int = 20, val_fraction: float = 0.1, seed: int = 0,
-                 num_workers: int = 0, balanced: bool = True, augment: float = 0.0,
-                 bucket: bool = False, temporal_window: int = 31, tpose_row: str = "self",
-                 max_joints: int = 143, preprocess_workers: int = 1, pin_memory: bool = False,
-                 drop_last: bool = True, epoch_size: int | None = None):
+    def __init__(
+        self,
+        raw_dir: str | None = "zoo",
+        cache_dir: str | None = None,
+        data_dir: str | None = None,
+        zoo_seed: int = 0,
+        subset: str = "all",
+        embedder: str = "minilm",
+        batch_size: int = 10,
+        crop: int = 40,
+        min_frames: int = 20,
+        val_fraction: float = 0.1,
+        seed: int = 0,
+        num_workers: int = 0,
+        balanced: bool = True,
+        augment: float = 0.0,
+        bucket: bool = False,
+        temporal_window: int = 31,
+        tpose_row: str = "self",
+        max_joints: int = 143,
+        preprocess_workers: int = 1,
+        pin_memory: bool = False,
+        drop_last: bool = True,
+        epoch_size: int | None = None,
+    ):
         super().__init__()
         self.save_hyperparameters()
         self.data_dir = Path(data_dir).expanduser() if data_dir else default_data_dir()
         name = "zoo" if raw_dir == "zoo" else Path(str(raw_dir or "data")).name
-        self.cache_dir = Path(cache_dir).expanduser() if cache_dir else (
-            self.data_dir / "cache" / name)
+        self.cache_dir = (
+            Path(cache_dir).expanduser() if cache_dir else (self.data_dir / "cache" / name)
+        )
         self.cache: MotionCache | None = None
         self.train_set: MotionDataset | None = None
         self.val_set: MotionDataset | None = None
@@ -88,8 +106,14 @@ class MotionDataModule(L.LightningDataModule):
             raw = ensure_zoo(self.data_dir, h.zoo_seed)
         # A cache in the default location is ours to manage: one made by other settings or
         # another cache version is rebuilt. A cache the user named is never overwritten.
-        preprocess(raw, self.cache_dir, workers=h.preprocess_workers, embedder=h.embedder,
-                   progress=False, overwrite=h.cache_dir is None)
+        preprocess(
+            raw,
+            self.cache_dir,
+            workers=h.preprocess_workers,
+            embedder=h.embedder,
+            progress=False,
+            overwrite=h.cache_dir is None,
+        )
 
     def setup(self, stage: str | None = None) -> None:
         if self.cache is not None:
@@ -100,17 +124,25 @@ class MotionDataModule(L.LightningDataModule):
         names = select_subset(sorted(self.cache.characters), groups, h.subset)
         too_big = [n for n in names if self.cache.characters[n].n_joints > h.max_joints]
         if too_big:
-            warnings.warn(f"skipping characters with more than {h.max_joints} joints: "
-                          f"{', '.join(too_big)}", stacklevel=2)
-        clips = [ClipRef(n, c.stem, c.n_frames) for n in names if n not in too_big
-                 for c in self.cache.characters[n].clips if c.n_frames >= h.min_frames]
+            warnings.warn(
+                f"skipping characters with more than {h.max_joints} joints: {', '.join(too_big)}",
+                stacklevel=2,
+            )
+        clips = [
+            ClipRef(n, c.stem, c.n_frames)
+            for n in names
+            if n not in too_big
+            for c in self.cache.characters[n].clips
+            if c.n_frames >= h.min_frames
+        ]
         if not clips:
-            raise ValueError(f"{self.cache_dir}: no clip of at least {h.min_frames} frames in "
-                             f"subset {h.subset!r}")
+            raise ValueError(
+                f"{self.cache_dir}: no clip of at least {h.min_frames} frames in "
+                f"subset {h.subset!r}"
+            )
         train, val = split_clips(clips, h.val_fraction, h.seed)
         kw = dict(crop=h.crop, max_joints=h.max_joints)
-        self.train_set = MotionDataset(self.cache, train, random_crop=True, augment=h.augment,
-                                       **kw)
+        self.train_set = MotionDataset(self.cache, train, random_crop=True, augment=h.augment, **kw)
         self.val_set = MotionDataset(self.cache, val, random_crop=False, **kw) if val else None
 
     @property
@@ -119,8 +151,9 @@ class MotionDataModule(L.LightningDataModule):
         return self.cache.embedding_dim
 
     def _collate(self):
-        return functools.partial(collate_motion, window=self.hparams.temporal_window,
-                                 tpose_row=self.hparams.tpose_row)
+        return functools.partial(
+            collate_motion, window=self.hparams.temporal_window, tpose_row=self.hparams.tpose_row
+        )
 
     def _rank(self) -> tuple[int, int]:
         trainer = getattr(self, "trainer", None)
@@ -130,22 +163,38 @@ class MotionDataModule(L.LightningDataModule):
         h = self.hparams
         rank, world = self._rank()
         ds = self.train_set
-        sampler = BalancedSampler([c.character for c in ds.clips], h.seed, rank, world,
-                                  balanced=h.balanced, epoch_size=h.epoch_size)
+        sampler = BalancedSampler(
+            [c.character for c in ds.clips],
+            h.seed,
+            rank,
+            world,
+            balanced=h.balanced,
+            epoch_size=h.epoch_size,
+        )
         # Its own generator: creating an iterator must not draw from the global RNG, which the
         # training step uses (and checkpoints restore) for noise and timesteps.
-        common = dict(num_workers=h.num_workers, collate_fn=self._collate(),
-                      pin_memory=h.pin_memory, persistent_workers=h.num_workers > 0,
-                      generator=torch.Generator().manual_seed(h.seed + rank))
+        common = dict(
+            num_workers=h.num_workers,
+            collate_fn=self._collate(),
+            pin_memory=h.pin_memory,
+            persistent_workers=h.num_workers > 0,
+            generator=torch.Generator().manual_seed(h.seed + rank),
+        )
         if h.bucket:
-            batches = BucketBatchSampler(sampler, [ds.n_joints(i) for i in range(len(ds))],
-                                         h.batch_size, drop_last=h.drop_last, seed=h.seed + rank)
+            batches = BucketBatchSampler(
+                sampler,
+                [ds.n_joints(i) for i in range(len(ds))],
+                h.batch_size,
+                drop_last=h.drop_last,
+                seed=h.seed + rank,
+            )
             loader = ResumableLoader(ds, batch_sampler=batches, **common)
             self._resume_mid_epoch(len(loader), batches.skip_next)
             return loader
         drop = h.drop_last and len(sampler) >= h.batch_size
-        loader = ResumableLoader(ds, batch_size=h.batch_size, sampler=sampler, drop_last=drop,
-                                 **common)
+        loader = ResumableLoader(
+            ds, batch_size=h.batch_size, sampler=sampler, drop_last=drop, **common
+        )
         self._resume_mid_epoch(len(loader), lambda n: sampler.skip_next(n * h.batch_size))
         return loader
 
@@ -164,6 +213,11 @@ class MotionDataModule(L.LightningDataModule):
         if self.val_set is None:
             return []
         h = self.hparams
-        return DataLoader(self.val_set, batch_size=h.batch_size, shuffle=False,
-                          num_workers=h.num_workers, collate_fn=self._collate(),
-                          generator=torch.Generator().manual_seed(h.seed))
+        return DataLoader(
+            self.val_set,
+            batch_size=h.batch_size,
+            shuffle=False,
+            num_workers=h.num_workers,
+            collate_fn=self._collate(),
+            generator=torch.Generator().manual_seed(h.seed),
+        )

@@ -29,28 +29,45 @@ class MotionDataset(Dataset):
     ``augment``: probability of a joint-count augmentation (half removal, half insertion).
     """
 
-    def __init__(self, cache: MotionCache, clips: list[ClipRef], *, crop: int = 40,
-                 random_crop: bool = True, augment: float = 0.0, max_joints: int = 143,
-                 preload: bool = True):
+    def __init__(
+        self,
+        cache: MotionCache,
+        clips: list[ClipRef],
+        *,
+        crop: int = 40,
+        random_crop: bool = True,
+        augment: float = 0.0,
+        max_joints: int = 143,
+        preload: bool = True,
+    ):
         self.cache = cache
         self.clips = clips
         self.crop = crop
         self.random_crop = random_crop
         self.augment = augment
         self.max_joints = max_joints
-        self._static = {name: self._character_arrays(name) for name in
-                        sorted({c.character for c in clips})}
-        self._data = {(c.character, c.stem): cache.load_clip(c.character, c.stem)
-                      for c in clips} if preload else None
+        self._static = {
+            name: self._character_arrays(name) for name in sorted({c.character for c in clips})
+        }
+        self._data = (
+            {(c.character, c.stem): cache.load_clip(c.character, c.stem) for c in clips}
+            if preload
+            else None
+        )
 
     def _character_arrays(self, name: str) -> dict:
         rec = self.cache.characters[name]
         a = rec.arrays
         return {
-            "parents": a["parents"], "relations": a["relations"].astype(np.int64),
-            "distances": a["distances"].astype(np.int64), "rest": a["rest_features"],
-            "mean": a["mean"], "std": a["std"], "names": self.cache.name_embeddings(name),
-            "chains": rec.kinematic_chains, "snake": rec.group == SNAKE_GROUP,
+            "parents": a["parents"],
+            "relations": a["relations"].astype(np.int64),
+            "distances": a["distances"].astype(np.int64),
+            "rest": a["rest_features"],
+            "mean": a["mean"],
+            "std": a["std"],
+            "names": self.cache.name_embeddings(name),
+            "chains": rec.kinematic_chains,
+            "snake": rec.group == SNAKE_GROUP,
         }
 
     def __len__(self) -> int:
@@ -65,16 +82,26 @@ class MotionDataset(Dataset):
         index, seed = index if isinstance(index, tuple) else (index, None)
         g = torch.Generator().manual_seed(seed) if seed is not None else None
         ref = self.clips[index]
-        x = (self._data[(ref.character, ref.stem)] if self._data is not None
-             else self.cache.load_clip(ref.character, ref.stem))
+        x = (
+            self._data[(ref.character, ref.stem)]
+            if self._data is not None
+            else self.cache.load_clip(ref.character, ref.stem)
+        )
         start = 0
         if self.random_crop and len(x) > self.crop:
             start = int(torch.randint(0, len(x) - self.crop + 1, (), generator=g).item())
         st = self._static[ref.character]
-        sample = {"motion": x[start:start + self.crop], "rest": st["rest"], "names": st["names"],
-                  "mean": st["mean"], "std": st["std"], "parents": st["parents"],
-                  "relations": st["relations"], "distances": st["distances"],
-                  "chains": st["chains"]}
+        sample = {
+            "motion": x[start : start + self.crop],
+            "rest": st["rest"],
+            "names": st["names"],
+            "mean": st["mean"],
+            "std": st["std"],
+            "parents": st["parents"],
+            "relations": st["relations"],
+            "distances": st["distances"],
+            "chains": st["chains"],
+        }
         if self.augment > 0 and torch.rand((), generator=g).item() < self.augment:
             rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (), generator=g).item()))
             if rng.random() < 0.5:
@@ -85,7 +112,12 @@ class MotionDataset(Dataset):
         return {
             "motion": normalize(sample["motion"], mean, std).astype(np.float32),
             "rest": normalize(sample["rest"], mean, std).astype(np.float32),
-            "names": sample["names"], "mean": mean, "std": std,
-            "relations": sample["relations"], "distances": sample["distances"],
-            "crop_start": start, "character": ref.character, "clip": ref.stem,
+            "names": sample["names"],
+            "mean": mean,
+            "std": std,
+            "relations": sample["relations"],
+            "distances": sample["distances"],
+            "crop_start": start,
+            "character": ref.character,
+            "clip": ref.stem,
         }

@@ -52,8 +52,16 @@ from .cache import (
 from .names import clean_joint_name, make_embedder
 from .stats import pooled_stats
 
-SUBSETS = ("all", "bipeds", "quadrupeds", "flying", "millipeds", "snakes", "fish",
-           "millipeds_snakes")
+SUBSETS = (
+    "all",
+    "bipeds",
+    "quadrupeds",
+    "flying",
+    "millipeds",
+    "snakes",
+    "fish",
+    "millipeds_snakes",
+)
 DATASET_FACE_TABLE = "face_joints.tsv"
 DATASET_GROUP_TABLE = "characters.tsv"
 
@@ -91,13 +99,17 @@ class Summary:
         fresh = [r for r in self.results if r.status == "up to date"]
         bad = [r for r in self.results if r.status in ("empty", "failed")]
         clips = sum(r.clips for r in self.results)
-        out = [f"cache {self.out_dir}: {len(done) + len(fresh)} characters, {clips} clips, "
-               f"{self.frames} frames ({len(done)} processed, {len(fresh)} up to date) in "
-               f"{self.seconds:.1f} s"]
+        out = [
+            f"cache {self.out_dir}: {len(done) + len(fresh)} characters, {clips} clips, "
+            f"{self.frames} frames ({len(done)} processed, {len(fresh)} up to date) in "
+            f"{self.seconds:.1f} s"
+        ]
         processed = sum(r.frames for r in done)
         if processed and self.job_seconds > 0:
-            out.append(f"  processed {processed} frames at {processed / self.job_seconds:.0f} "
-                       "frames/s (parse, canonicalise, features, write)")
+            out.append(
+                f"  processed {processed} frames at {processed / self.job_seconds:.0f} "
+                "frames/s (parse, canonicalise, features, write)"
+            )
         skipped = [(p, why) for r in self.results for p, why in r.skipped]
         if skipped:
             out.append(f"  skipped {len(skipped)} file(s):")
@@ -139,12 +151,16 @@ def find_characters(raw_dir: Path, character: str | None = None) -> dict[str, li
         found = {k: v for k, v in found.items() if k in listed}
     if character:
         if character not in found:
-            raise PreprocessError(f"{raw_dir}: no folder for character {character!r} "
-                                  f"(found: {', '.join(found) or 'none'})")
+            raise PreprocessError(
+                f"{raw_dir}: no folder for character {character!r} "
+                f"(found: {', '.join(found) or 'none'})"
+            )
         found = {character: found[character]}
     if not found:
-        raise PreprocessError(f"{raw_dir}: no BVH files (expected <raw>/<Character>/*.bvh or a "
-                              "folder of BVH files of one character)")
+        raise PreprocessError(
+            f"{raw_dir}: no BVH files (expected <raw>/<Character>/*.bvh or a "
+            "folder of BVH files of one character)"
+        )
     return found
 
 
@@ -152,8 +168,11 @@ def _listed_characters(raw_dir: Path) -> set[str] | None:
     table = raw_dir / DATASET_GROUP_TABLE
     if not table.exists():
         return None
-    rows = [ln.split("\t")[0] for ln in table.read_text().splitlines()[1:]
-            if ln.strip() and not ln.startswith("#")]
+    rows = [
+        ln.split("\t")[0]
+        for ln in table.read_text().splitlines()[1:]
+        if ln.strip() and not ln.startswith("#")
+    ]
     return set(rows)
 
 
@@ -173,8 +192,9 @@ def select_subset(names: list[str], groups: dict[str, str], subset: str) -> list
     """Characters of a named subset (spec G.1); ``*_clean`` drops the ground-connected ones."""
     base, clean = (subset[:-6], True) if subset.endswith("_clean") else (subset, False)
     if base not in SUBSETS:
-        raise PreprocessError(f"unknown subset {subset!r} (choose {', '.join(SUBSETS)}, or any "
-                              "of them with _clean)")
+        raise PreprocessError(
+            f"unknown subset {subset!r} (choose {', '.join(SUBSETS)}, or any of them with _clean)"
+        )
     wanted = {"millipeds_snakes": {"millipeds", "snakes"}}.get(base, {base})
     table = truebones_characters()
     out = [n for n in names if base == "all" or groups.get(n) in wanted]
@@ -208,8 +228,13 @@ class _Job:
 
 def process_character(job: _Job) -> CharacterResult:
     t0 = time.perf_counter()
-    extra = {"settings": job.settings, "group": job.group, "face_joints": job.face_joints,
-             "tables": [Path(t).read_text() for t in job.face_tables], "bvh": job.keep_bvh}
+    extra = {
+        "settings": job.settings,
+        "group": job.group,
+        "face_joints": job.face_joints,
+        "tables": [Path(t).read_text() for t in job.face_tables],
+        "bvh": job.keep_bvh,
+    }
     digest = _hash_inputs(job.files, job.raw_dir, extra)
     cdir = character_dir(job.out_dir, job.name)
     if (cdir / CHARACTER_FILE).exists():
@@ -218,8 +243,13 @@ def process_character(job: _Job) -> CharacterResult:
         except CacheError:
             old = None
         if old is not None and old.input_hash == digest:
-            return CharacterResult(job.name, "up to date", len(old.clips),
-                                   sum(c.n_frames for c in old.clips), input_hash=digest)
+            return CharacterResult(
+                job.name,
+                "up to date",
+                len(old.clips),
+                sum(c.n_frames for c in old.clips),
+                input_hash=digest,
+            )
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
         shutil.rmtree(cdir)
@@ -235,15 +265,20 @@ def process_character(job: _Job) -> CharacterResult:
         except BVHError as exc:
             if job.strict:
                 raise PreprocessError(str(exc)) from None
-            result.skipped.append((rel(f), exc.reason + (f" (line {exc.line})" if exc.line
-                                                          else "")))
+            result.skipped.append(
+                (rel(f), exc.reason + (f" (line {exc.line})" if exc.line else ""))
+            )
     if not motions:
         return _empty(result, "no readable BVH file", t0)
     rest_file = choose_rest_file(list(motions))
     try:
         character = Character.from_rest_clip(
-            motions[rest_file], job.name, job.face_joints, face_tables=job.face_tables,
-            group=job.group)
+            motions[rest_file],
+            job.name,
+            job.face_joints,
+            face_tables=job.face_tables,
+            group=job.group,
+        )
     except (FaceJointsError, ValueError) as exc:
         if job.strict:
             raise PreprocessError(f"{job.name}: {exc}") from None
@@ -274,24 +309,35 @@ def process_character(job: _Job) -> CharacterResult:
         return _empty(result, "every clip was skipped", t0)
     rest_motion = motions[rest_file]
     if rest_motion.n_frames < 2:  # features need two frames; a still pose repeats itself
-        rest_motion = rest_motion.replace(rotations=np.repeat(rest_motion.rotations, 2, 0),
-                                          translations=np.repeat(rest_motion.translations, 2, 0))
+        rest_motion = rest_motion.replace(
+            rotations=np.repeat(rest_motion.rotations, 2, 0),
+            translations=np.repeat(rest_motion.translations, 2, 0),
+        )
     rest_features = character.features(rest_motion)[0]
     mean, std = pooled_stats(feats)
     skel = character.canonical(rest_motion).skeleton
     record = CharacterRecord(
-        name=job.name, group=job.group, joint_names=list(skel.names),
+        name=job.name,
+        group=job.group,
+        joint_names=list(skel.names),
         clean_names=[clean_joint_name(n) for n in skel.names],
-        face_joints=list(character.rest.face_joints), foot_joints=list(character.rest.foot_joints),
-        kinematic_chains=skel.kinematic_chains(), scale=character.rest.scale,
-        ground=character.rest.ground, yaw_deg=character.rest.yaw_deg,
-        rest_source=rel(rest_file), clips=clips, input_hash=digest,
+        face_joints=list(character.rest.face_joints),
+        foot_joints=list(character.rest.foot_joints),
+        kinematic_chains=skel.kinematic_chains(),
+        scale=character.rest.scale,
+        ground=character.rest.ground,
+        yaw_deg=character.rest.yaw_deg,
+        rest_source=rel(rest_file),
+        clips=clips,
+        input_hash=digest,
         arrays={
-            "parents": skel.parents, "offsets": skel.offsets,
+            "parents": skel.parents,
+            "offsets": skel.offsets,
             "rest_features": rest_features.astype(np.float32),
             "relations": skel.relations().astype(np.int8),
             "distances": skel.distances().astype(np.int8),
-            "mean": mean.astype(np.float32), "std": std.astype(np.float32),
+            "mean": mean.astype(np.float32),
+            "std": std.astype(np.float32),
             # to export in the source files' space (spec A.4 undone)
             "raw_offsets": character.rest.raw_offsets,
             "rest_rotations": character.rest.global_rotations,
@@ -338,8 +384,21 @@ def preprocess(
     settings = settings_for(embedder, emb.dim)
     old_manifest = _check_out_dir(out_dir, settings, overwrite)
     tables = tuple(str(p) for p in [raw_dir / DATASET_FACE_TABLE] if p.exists())
-    jobs = [_Job(n, found[n], raw_dir, out_dir, settings, groups.get(n, "unknown"), tables,
-                 tuple(face_joints) if face_joints else None, keep_bvh, strict) for n in names]
+    jobs = [
+        _Job(
+            n,
+            found[n],
+            raw_dir,
+            out_dir,
+            settings,
+            groups.get(n, "unknown"),
+            tables,
+            tuple(face_joints) if face_joints else None,
+            keep_bvh,
+            strict,
+        )
+        for n in names
+    ]
     t_jobs = time.perf_counter()
     results = _run_jobs(jobs, workers, progress)
     t_jobs = time.perf_counter() - t_jobs
@@ -348,23 +407,34 @@ def preprocess(
         bad = [r for r in results if r.name not in good]
         raise PreprocessError(f"{bad[0].name}: no usable clip ({bad[0].reason})")
     names_changed = _update_name_embeddings(out_dir, list(good), emb)
-    changed = names_changed or any(r.status == "done" for r in results) or (
-        old_manifest is None or old_manifest.get("characters") != good)
+    changed = (
+        names_changed
+        or any(r.status == "done" for r in results)
+        or (old_manifest is None or old_manifest.get("characters") != good)
+    )
     manifest = build_manifest(settings, raw_dir, subset, results, good)
-    if changed or old_manifest is None or {k: v for k, v in old_manifest.items()
-                                           if k != "created"} != manifest:
+    if (
+        changed
+        or old_manifest is None
+        or {k: v for k, v in old_manifest.items() if k != "created"} != manifest
+    ):
         manifest["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
         atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return Summary(out_dir, results, time.perf_counter() - t0, changed, t_jobs)
 
 
-def build_manifest(settings: dict, raw_dir: Path, subset: str, results: list[CharacterResult],
-                   good: dict[str, str]) -> dict:
+def build_manifest(
+    settings: dict, raw_dir: Path, subset: str, results: list[CharacterResult], good: dict[str, str]
+) -> dict:
     """The cache's manifest: what made it, which characters it holds (name → input hash) and
     what was skipped."""
     return {
-        "format": CACHE_FORMAT, "version": CACHE_VERSION, "code_version": __version__,
-        "settings": settings, "raw_dir": str(raw_dir), "subset": subset,
+        "format": CACHE_FORMAT,
+        "version": CACHE_VERSION,
+        "code_version": __version__,
+        "settings": settings,
+        "raw_dir": str(raw_dir),
+        "subset": subset,
         "inputs_hash": hashlib.sha256(json.dumps(good, sort_keys=True).encode()).hexdigest()[:32],
         "characters": good,
         "skipped": [[r.name, p, why] for r in results for p, why in r.skipped],
@@ -387,7 +457,8 @@ def _check_out_dir(out_dir: Path, settings: dict, overwrite: bool) -> dict | Non
             diff = sorted(k for k in settings if (have or {}).get(k) != settings[k])
             raise PreprocessError(
                 f"{out_dir}: holds a cache made with other settings ({', '.join(diff)} differ); "
-                "choose another out_dir or pass overwrite=true to rebuild it")
+                "choose another out_dir or pass overwrite=true to rebuild it"
+            )
         shutil.rmtree(out_dir / "characters", ignore_errors=True)
         (out_dir / NAMES_FILE).unlink(missing_ok=True)
         path.unlink()
@@ -398,8 +469,14 @@ def _check_out_dir(out_dir: Path, settings: dict, overwrite: bool) -> dict | Non
 def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[CharacterResult]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    bar = Progress(TextColumn("preprocess {task.fields[name]:<18}"), BarColumn(),
-                   MofNCompleteColumn(), TimeElapsedColumn(), disable=not progress, transient=True)
+    bar = Progress(
+        TextColumn("preprocess {task.fields[name]:<18}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        disable=not progress,
+        transient=True,
+    )
     results: list[CharacterResult] = []
     with bar:
         task = bar.add_task("chars", total=len(jobs), name="")
@@ -437,6 +514,12 @@ def _update_name_embeddings(out_dir: Path, characters: list[str], emb) -> bool:
     if missing:
         have.update(zip(missing, emb.embed(missing), strict=True))
     keys = sorted(set(wanted))
-    save_npz(path, names=np.array(keys), vectors=np.stack([have[k] for k in keys]).astype(
-        np.float32) if keys else np.zeros((0, emb.dim), np.float32), embedder=np.array(emb.name))
+    save_npz(
+        path,
+        names=np.array(keys),
+        vectors=np.stack([have[k] for k in keys]).astype(np.float32)
+        if keys
+        else np.zeros((0, emb.dim), np.float32),
+        embedder=np.array(emb.name),
+    )
     return True

@@ -29,10 +29,20 @@ class BalancedSampler(Sampler[tuple[int, int]]):
     epoch over all ranks.
     Yields ``(index, item_seed)``; Lightning calls :meth:`set_epoch` every epoch."""
 
-    def __init__(self, characters: list[str], seed: int = 0, rank: int = 0, world_size: int = 1,
-                 balanced: bool = True, epoch_size: int | None = None):
-        self.weights = (balanced_weights(characters) if balanced
-                        else torch.ones(len(characters), dtype=torch.double))
+    def __init__(
+        self,
+        characters: list[str],
+        seed: int = 0,
+        rank: int = 0,
+        world_size: int = 1,
+        balanced: bool = True,
+        epoch_size: int | None = None,
+    ):
+        self.weights = (
+            balanced_weights(characters)
+            if balanced
+            else torch.ones(len(characters), dtype=torch.double)
+        )
         self.seed, self.rank, self.world_size = seed, rank, world_size
         self.epoch = 0
         self.num_samples = max(1, (epoch_size or len(characters)) // world_size)
@@ -60,8 +70,15 @@ class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
     """Groups drawn indices into batches of similar joint counts (less padding per batch):
     sort each pool of ``pool`` batches by joint count, cut, and shuffle the batches."""
 
-    def __init__(self, sampler: Sampler[int], n_joints: list[int], batch_size: int,
-                 pool: int = 50, drop_last: bool = True, seed: int = 0):
+    def __init__(
+        self,
+        sampler: Sampler[int],
+        n_joints: list[int],
+        batch_size: int,
+        pool: int = 50,
+        drop_last: bool = True,
+        seed: int = 0,
+    ):
         self.sampler, self.n_joints = sampler, n_joints
         self.batch_size, self.pool, self.drop_last, self.seed = batch_size, pool, drop_last, seed
         self._epoch = 0
@@ -85,8 +102,8 @@ class BucketBatchSampler(Sampler[list[tuple[int, int]]]):
         chunk = self.batch_size * self.pool
         batches: list[list[tuple[int, int]]] = []
         for s in range(0, len(indices), chunk):
-            part = sorted(indices[s:s + chunk], key=lambda i: self.n_joints[i[0]])
-            batches += [part[k:k + self.batch_size] for k in range(0, len(part), self.batch_size)]
+            part = sorted(indices[s : s + chunk], key=lambda i: self.n_joints[i[0]])
+            batches += [part[k : k + self.batch_size] for k in range(0, len(part), self.batch_size)]
         if self.drop_last:
             batches = [b for b in batches if len(b) == self.batch_size]
         order = torch.randperm(len(batches), generator=g).tolist()

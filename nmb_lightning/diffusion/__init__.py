@@ -13,7 +13,16 @@ from .samplers import (
 from .schedule import NoiseSchedule, cosine_betas
 
 __all__ = [
-    "NoiseSchedule", "cosine_betas", "ddim_invert_loop", "ddim_invert_step", "ddim_sample_loop",
-    "ddim_step", "ddpm_sample_loop", "ddpm_step", "diffusion_loss", "geodesic_loss", "masked_mse",
+    "NoiseSchedule",
+    "cosine_betas",
+    "ddim_invert_loop",
+    "ddim_invert_step",
+    "ddim_sample_loop",
+    "ddim_step",
+    "ddpm_sample_loop",
+    "ddpm_step",
+    "diffusion_loss",
+    "geodesic_loss",
+    "masked_mse",
     "predicted_noise",
 ]

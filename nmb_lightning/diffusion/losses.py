@@ -14,8 +14,9 @@ def _valid(frame_mask: torch.Tensor, joint_mask: torch.Tensor) -> torch.Tensor:
     return valid, valid.sum(dim=(1, 2)).clamp(min=1.0)
 
 
-def masked_mse(x0: torch.Tensor, x0_hat: torch.Tensor, frame_mask: torch.Tensor,
-               joint_mask: torch.Tensor) -> torch.Tensor:
+def masked_mse(
+    x0: torch.Tensor, x0_hat: torch.Tensor, frame_mask: torch.Tensor, joint_mask: torch.Tensor
+) -> torch.Tensor:
     """Per-sample Σ (x0 − x̂0)² / (length · n_joints · F) over valid frames and joints. (B,)"""
     valid, count = _valid(frame_mask, joint_mask)
     err = ((x0 - x0_hat) ** 2).sum(-1) * valid
@@ -28,12 +29,14 @@ def sixd_to_rotmat(d6: torch.Tensor) -> torch.Tensor:
     d6 = torch.nan_to_num(d6) + 1e-8
     # epsilon clamps the norms: a zero or parallel pair (which +1e-8 alone does not fix, the
     # two vectors then being parallel) stays finite instead of NaN
-    return roma.special_gramschmidt(d6.reshape(*d6.shape[:-1], 2, 3).transpose(-1, -2),
-                                    epsilon=1e-8)
+    return roma.special_gramschmidt(
+        d6.reshape(*d6.shape[:-1], 2, 3).transpose(-1, -2), epsilon=1e-8
+    )
 
 
-def geodesic_loss(rot: torch.Tensor, rot_hat: torch.Tensor, frame_mask: torch.Tensor,
-                  joint_mask: torch.Tensor) -> torch.Tensor:
+def geodesic_loss(
+    rot: torch.Tensor, rot_hat: torch.Tensor, frame_mask: torch.Tensor, joint_mask: torch.Tensor
+) -> torch.Tensor:
     """Per-sample mean angle (rad) between de-normalised 6D rotations (B, T, J, 6). (B,)"""
     valid, count = _valid(frame_mask, joint_mask)
     # Padding holds zeros, whose Gram–Schmidt is undefined: put the identity there so neither
@@ -47,17 +50,25 @@ def geodesic_loss(rot: torch.Tensor, rot_hat: torch.Tensor, frame_mask: torch.Te
     return (theta * valid).sum(dim=(1, 2)) / count
 
 
-def diffusion_loss(x0: torch.Tensor, x0_hat: torch.Tensor, mean: torch.Tensor,
-                   std: torch.Tensor, frame_mask: torch.Tensor, joint_mask: torch.Tensor,
-                   lambda_rot: float = 1.0, eps: float = 1e-6) -> dict[str, torch.Tensor]:
+def diffusion_loss(
+    x0: torch.Tensor,
+    x0_hat: torch.Tensor,
+    mean: torch.Tensor,
+    std: torch.Tensor,
+    frame_mask: torch.Tensor,
+    joint_mask: torch.Tensor,
+    lambda_rot: float = 1.0,
+    eps: float = 1e-6,
+) -> dict[str, torch.Tensor]:
     """``loss``, ``loss_simple``, ``loss_rot`` (batch means). x0, x̂0: (B, T, J, 13) normalised;
     mean, std: (B, J, 13)."""
     simple = masked_mse(x0, x0_hat, frame_mask, joint_mask)
     out = {"loss_simple": simple.mean()}
     if lambda_rot:
         scale, shift = (std + eps)[:, None, :, ROT], mean[:, None, :, ROT]
-        rot = geodesic_loss(x0[..., ROT] * scale + shift, x0_hat[..., ROT] * scale + shift,
-                            frame_mask, joint_mask)
+        rot = geodesic_loss(
+            x0[..., ROT] * scale + shift, x0_hat[..., ROT] * scale + shift, frame_mask, joint_mask
+        )
         out["loss_rot"] = rot.mean()
         out["loss"] = out["loss_simple"] + lambda_rot * out["loss_rot"]
     else:

@@ -21,8 +21,14 @@ def predicted_noise(x_t: torch.Tensor, x0_hat: torch.Tensor, abar: float) -> tor
     return (np.sqrt(1.0 / abar) * x_t - x0_hat) / np.sqrt(1.0 / abar - 1.0)
 
 
-def ddim_step(x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedule, i: int,
-              eta: float = 0.0, noise: torch.Tensor | None = None) -> torch.Tensor:
+def ddim_step(
+    x_t: torch.Tensor,
+    x0_hat: torch.Tensor,
+    sched: NoiseSchedule,
+    i: int,
+    eta: float = 0.0,
+    noise: torch.Tensor | None = None,
+) -> torch.Tensor:
     """x_{i-1} from x_i (chain index i); η = 0 is deterministic. At i = 0 returns x̂0."""
     a = sched.alphas_cumprod
     a_t, a_prev = a[i], (a[i - 1] if i > 0 else 1.0)
@@ -34,8 +40,9 @@ def ddim_step(x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedule, i: 
     return out
 
 
-def ddim_invert_step(x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedule,
-                     i: int) -> torch.Tensor:
+def ddim_invert_step(
+    x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedule, i: int
+) -> torch.Tensor:
     """x_{i+1} from x_i along the deterministic DDIM ODE; past the last step ᾱ_next = 0, so the
     final result is the predicted noise (spec E.2)."""
     a = sched.alphas_cumprod
@@ -44,8 +51,13 @@ def ddim_invert_step(x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedu
     return np.sqrt(a_next) * x0_hat + np.sqrt(1 - a_next) * eps
 
 
-def ddpm_step(x_t: torch.Tensor, x0_hat: torch.Tensor, sched: NoiseSchedule, i: int,
-              noise: torch.Tensor | None = None) -> torch.Tensor:
+def ddpm_step(
+    x_t: torch.Tensor,
+    x0_hat: torch.Tensor,
+    sched: NoiseSchedule,
+    i: int,
+    noise: torch.Tensor | None = None,
+) -> torch.Tensor:
     """Ancestral step with the posterior mean and clipped variance; no noise at i = 0."""
     a, a_prev, b = sched.alphas_cumprod[i], sched.alphas_cumprod_prev[i], sched.betas[i]
     c0 = b * np.sqrt(a_prev) / (1 - a)
@@ -68,8 +80,13 @@ def _randn(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
     return torch.randn(x.shape, generator=generator, device=dev, dtype=x.dtype).to(x.device)
 
 
-def ddim_sample_loop(model: Model, x_T: torch.Tensor, sched: NoiseSchedule, eta: float = 0.0,
-                     generator: torch.Generator | None = None) -> torch.Tensor:
+def ddim_sample_loop(
+    model: Model,
+    x_T: torch.Tensor,
+    sched: NoiseSchedule,
+    eta: float = 0.0,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
     x = x_T
     for i in reversed(range(sched.num_steps)):
         x0_hat = model(x, _t(sched, i, x))
@@ -85,8 +102,9 @@ def ddim_invert_loop(model: Model, x0: torch.Tensor, sched: NoiseSchedule) -> to
     return x
 
 
-def ddpm_sample_loop(model: Model, x_T: torch.Tensor, sched: NoiseSchedule,
-                     generator: torch.Generator | None = None) -> torch.Tensor:
+def ddpm_sample_loop(
+    model: Model, x_T: torch.Tensor, sched: NoiseSchedule, generator: torch.Generator | None = None
+) -> torch.Tensor:
     x = x_T
     for i in reversed(range(sched.num_steps)):
         noise = _randn(x, generator)
@@ -94,5 +112,12 @@ def ddpm_sample_loop(model: Model, x_T: torch.Tensor, sched: NoiseSchedule,
     return x
 
 
-__all__ = ["ddim_invert_loop", "ddim_invert_step", "ddim_sample_loop", "ddim_step",
-           "ddpm_sample_loop", "ddpm_step", "predicted_noise"]
+__all__ = [
+    "ddim_invert_loop",
+    "ddim_invert_step",
+    "ddim_sample_loop",
+    "ddim_step",
+    "ddpm_sample_loop",
+    "ddpm_step",
+    "predicted_noise",
+]

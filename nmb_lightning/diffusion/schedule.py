@@ -11,11 +11,14 @@ import torch
 
 def cosine_betas(steps: int = 100, s: float = 0.008, max_beta: float = 0.999) -> np.ndarray:
     """β_i = min(1 − ᾱ((i+1)/T)/ᾱ(i/T), 0.999) with ᾱ(u) = cos²((u + s)/(1 + s) · π/2)."""
+
     def abar(u: float) -> float:
         return math.cos((u + s) / (1 + s) * math.pi / 2) ** 2
 
-    return np.array([min(1 - abar((i + 1) / steps) / abar(i / steps), max_beta)
-                     for i in range(steps)], dtype=np.float64)
+    return np.array(
+        [min(1 - abar((i + 1) / steps) / abar(i / steps), max_beta) for i in range(steps)],
+        dtype=np.float64,
+    )
 
 
 def ddim_spacing(total: int, steps: int) -> np.ndarray:
@@ -25,8 +28,10 @@ def ddim_spacing(total: int, steps: int) -> np.ndarray:
     counts = {len(range(0, total, k)): k for k in range(total - 1, 0, -1)}
     if steps not in counts:
         valid = ", ".join(str(n) for n in sorted(counts))
-        raise ValueError(f"steps={steps}: no stride of {total} gives exactly {steps} steps "
-                         f"(DDIM spacing allows {valid}); use spacing=even for any count")
+        raise ValueError(
+            f"steps={steps}: no stride of {total} gives exactly {steps} steps "
+            f"(DDIM spacing allows {valid}); use spacing=even for any count"
+        )
     return np.arange(0, total, counts[steps])
 
 
@@ -92,5 +97,6 @@ class NoiseSchedule:
     def q_sample(self, x0: torch.Tensor, index: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         """x_t = √ᾱ_t x0 + √(1 − ᾱ_t) ε at chain indices ``index`` (B,)."""
         a = self.alphas_cumprod
-        return self.gather(np.sqrt(a), index, x0) * x0 + self.gather(np.sqrt(1 - a), index,
-                                                                     x0) * noise
+        return (
+            self.gather(np.sqrt(a), index, x0) * x0 + self.gather(np.sqrt(1 - a), index, x0) * noise
+        )

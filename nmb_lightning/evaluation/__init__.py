@@ -4,5 +4,16 @@ from .baselines import crossfade
 from .pairs import category, make_pairs, read_pairs, write_pairs
 from .protocol import METHODS, SETTINGS, EvalConfig, Evaluator, evaluate_pairs, format_table
 
-__all__ = ["METHODS", "SETTINGS", "EvalConfig", "Evaluator", "category", "crossfade",
-           "evaluate_pairs", "format_table", "make_pairs", "read_pairs", "write_pairs"]
+__all__ = [
+    "METHODS",
+    "SETTINGS",
+    "EvalConfig",
+    "Evaluator",
+    "category",
+    "crossfade",
+    "evaluate_pairs",
+    "format_table",
+    "make_pairs",
+    "read_pairs",
+    "write_pairs",
+]

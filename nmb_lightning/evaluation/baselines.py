@@ -38,8 +38,9 @@ def blender_rest_matrices(motion: Motion) -> np.ndarray:
 
     n = motion.n_joints
     kids = motion.skeleton.children
-    head = forward_kinematics(np.broadcast_to(np.eye(3), (n, 3, 3)), motion.offsets,
-                              motion.parents)[1]
+    head = forward_kinematics(
+        np.broadcast_to(np.eye(3), (n, 3, 3)), motion.offsets, motion.parents
+    )[1]
     is_bone = [bool(motion.channels[j]) or bool(kids[j]) or j == 0 for j in range(n)]
     tail: dict[int, np.ndarray] = {}
     last = [0]
@@ -104,8 +105,9 @@ def _bone_eulers(rots: np.ndarray, order: str) -> np.ndarray:
     return out
 
 
-def nla_crossfade(ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarray,
-                  variant: str = "euler") -> Motion:
+def nla_crossfade(
+    ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarray, variant: str = "euler"
+) -> Motion:
     """``ref`` on frames [0, len(ref)), ``tgt`` from ``tgt_start``, mixed with ``weight`` (n,)
     of the target (0 before the overlap, 1 after the reference) on ``ref``'s skeleton."""
     if variant not in VARIANTS:
@@ -137,8 +139,11 @@ def nla_crossfade(ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarray,
         qb = np.where(((qa * qb).sum(-1) < 0)[:, None], -qb, qb)
         ww = np.repeat(w, ref.n_joints)[:, None]
         q = (1 - ww) * qa + ww * qb
-        rot = Rotation.from_quat(q / np.linalg.norm(q, axis=-1, keepdims=True)).as_matrix(
-            ).reshape(n, ref.n_joints, 3, 3)
+        rot = (
+            Rotation.from_quat(q / np.linalg.norm(q, axis=-1, keepdims=True))
+            .as_matrix()
+            .reshape(n, ref.n_joints, 3, 3)
+        )
     trans = np.repeat(ref.offsets[None], n, axis=0)
     trans[:, 0] = root
     return ref.replace(rotations=rot, translations=trans)
@@ -150,20 +155,23 @@ def _motion(s: Subject) -> Motion:
     return canonical_motion(r, rec.joint_names, a["parents"], a["offsets"], s.frame_time)
 
 
-def crossfade(ref: Subject, tgt: Subject, tl: Timeline, alpha: np.ndarray,
-              variant: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def crossfade(
+    ref: Subject, tgt: Subject, tl: Timeline, alpha: np.ndarray, variant: str = "euler"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local rotations (T, J, 3, 3), positions (T, J, 3) and features (T-1, J, 13) of the NLA
     crossfade of two cached clips on the blend timeline."""
     out = nla_crossfade(_motion(ref), _motion(tgt), tl.tgt_s, alpha, variant)
     pos = positions_of(out)
     rec = ref.character.record
-    feats = extract_features(pos, out.rotations, out.parents, rec.face_joints, rec.foot_joints,
-                             yaw_deg=rec.yaw_deg)
+    feats = extract_features(
+        pos, out.rotations, out.parents, rec.face_joints, rec.foot_joints, yaw_deg=rec.yaw_deg
+    )
     return out.rotations, pos, feats
 
 
-def blender_crossfade(ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarray,
-                      timeout: float = 600.0) -> np.ndarray:
+def blender_crossfade(
+    ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarray, timeout: float = 600.0
+) -> np.ndarray:
     """Positions (n, J, 3) of Blender's own NLA crossfade (headless Blender on PATH): both
     clips imported with its BVH importer, a REPLACE strip of ``tgt`` over ``ref`` whose
     influence is keyed to ``weight`` on every frame; joint heads read back per frame."""
@@ -174,9 +182,17 @@ def blender_crossfade(ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarr
         save_bvh(ref, d / "ref.bvh")
         save_bvh(tgt, d / "tgt.bvh")
         (d / "weight.json").write_text(json.dumps([float(x) for x in weight]))
-        run_script("nla_crossfade.py", [str(d / "ref.bvh"), str(d / "tgt.bvh"),
-                                        str(tgt_start), str(d / "weight.json"),
-                                        str(d / "out.json")], timeout=timeout)
+        run_script(
+            "nla_crossfade.py",
+            [
+                str(d / "ref.bvh"),
+                str(d / "tgt.bvh"),
+                str(tgt_start),
+                str(d / "weight.json"),
+                str(d / "out.json"),
+            ],
+            timeout=timeout,
+        )
         heads = json.loads((d / "out.json").read_text())
     out = np.full((len(weight), ref.n_joints, 3), np.nan)
     arr = np.asarray(heads["heads"])  # (n, bones, 3) in heads["bones"] order
@@ -185,5 +201,4 @@ def blender_crossfade(ref: Motion, tgt: Motion, tgt_start: int, weight: np.ndarr
     return out
 
 
-__all__ = ["VARIANTS", "blender_crossfade", "blender_rest_matrices", "crossfade",
-           "nla_crossfade"]
+__all__ = ["VARIANTS", "blender_crossfade", "blender_rest_matrices", "crossfade", "nla_crossfade"]

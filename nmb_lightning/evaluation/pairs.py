@@ -17,8 +17,20 @@ from ..utils.fs import atomic_write_text
 CATEGORIES = ("walk", "run", "idle", "attack", "die", "other")
 KEYWORDS = {  # checked in this order; the first hit names the category
     "die": ("die", "death", "dead", "fall", "shot", "expire", "knock"),
-    "attack": ("attack", "bite", "strike", "sting", "swat", "headbutt", "tailwhip", "tail_whip",
-               "claw", "peck", "kick", "punch"),
+    "attack": (
+        "attack",
+        "bite",
+        "strike",
+        "sting",
+        "swat",
+        "headbutt",
+        "tailwhip",
+        "tail_whip",
+        "claw",
+        "peck",
+        "kick",
+        "punch",
+    ),
     "run": ("run", "dash", "gallop", "sprint", "scurry", "scramble", "charge"),
     "walk": ("walk", "fly", "swim", "trot", "glide", "strafe", "crawl", "slither", "forward"),
     "idle": ("idle", "stand", "breath", "rest", "look"),
@@ -44,9 +56,14 @@ def clip_table(cache: MotionCache, min_length: int = 40) -> list[tuple[str, str,
     return out
 
 
-def make_pairs(cache: MotionCache, mode: str = "in_skel", cats: str = "all_all",
-               n_per_skel: int = 5, min_length: int = 40, seed: int = 42
-               ) -> list[tuple[str, str]]:
+def make_pairs(
+    cache: MotionCache,
+    mode: str = "in_skel",
+    cats: str = "all_all",
+    n_per_skel: int = 5,
+    min_length: int = 40,
+    seed: int = 42,
+) -> list[tuple[str, str]]:
     """Pairs as ``Character/stem`` strings. ``cats``: ``A_B`` with A, B in the categories or
     ``all``. in_skel: up to N refs per character, each with a random other clip of the same
     character; x_skel: each with a random clip of another character."""
@@ -55,8 +72,9 @@ def make_pairs(cache: MotionCache, mode: str = "in_skel", cats: str = "all_all",
     try:
         a, b = cats.split("_")
     except ValueError:
-        raise ValueError(f"category pair must look like walk_run or all_all, got {cats!r}"
-                         ) from None
+        raise ValueError(
+            f"category pair must look like walk_run or all_all, got {cats!r}"
+        ) from None
     for c in (a, b):
         if c != "all" and c not in CATEGORIES:
             raise ValueError(f"unknown category {c!r} (choose all, {', '.join(CATEGORIES)})")
@@ -75,7 +93,8 @@ def make_pairs(cache: MotionCache, mode: str = "in_skel", cats: str = "all_all",
             ref = mine[k]
             if mode == "in_skel":
                 cand = [t for t in tgts if t[0] == char and t[1] != ref[1]] or [
-                    t for t in tgts if t[0] == char]
+                    t for t in tgts if t[0] == char
+                ]
             else:
                 cand = [t for t in tgts if t[0] != char]
             if not cand:

@@ -15,8 +15,9 @@ from .pairs import category
 KS = (1, 5, 15, 30)
 
 
-def clip_descriptors(engine: BlendEngine, cache: MotionCache, min_length: int = 20
-                     ) -> tuple[np.ndarray, list[str], list[str], list[str]]:
+def clip_descriptors(
+    engine: BlendEngine, cache: MotionCache, min_length: int = 20
+) -> tuple[np.ndarray, list[str], list[str], list[str]]:
     """Mean per-frame code (N, d) of every clip, with its group, action and name."""
     vecs, groups, actions, names = [], [], [], []
     for name in sorted(cache.characters):
@@ -43,8 +44,11 @@ def knn_f1(x: np.ndarray, labels: list[str], ks: tuple[int, ...] = KS) -> dict[s
     np.fill_diagonal(d, np.inf)
     order = np.argsort(d, axis=1)
     classes, counts = np.unique(y, return_counts=True)
-    out = {"chance": float(max(1 / len(classes), counts.max() / len(y))),
-           "classes": int(len(classes)), "n": int(len(y))}
+    out = {
+        "chance": float(max(1 / len(classes), counts.max() / len(y))),
+        "classes": int(len(classes)),
+        "n": int(len(y)),
+    }
     for k in ks:
         kk = min(k, len(y) - 1)
         pred = np.array([_vote(v) for v in y[order[:, :kk]]])
@@ -59,8 +63,9 @@ def _vote(neighbours: np.ndarray) -> str:
     return next(lab for lab in neighbours if lab in top)
 
 
-def tsne_figure(x: np.ndarray, groups: list[str], actions: list[str], path: Path,
-                seed: int = 0) -> Path:
+def tsne_figure(
+    x: np.ndarray, groups: list[str], actions: list[str], path: Path, seed: int = 0
+) -> Path:
     """Two t-SNE panels of the descriptors, coloured by group and by action."""
     import matplotlib
 
@@ -68,8 +73,12 @@ def tsne_figure(x: np.ndarray, groups: list[str], actions: list[str], path: Path
     import matplotlib.pyplot as plt
     from sklearn.manifold import TSNE
 
-    emb = TSNE(n_components=2, perplexity=min(30.0, max(2.0, (len(x) - 1) / 3)),
-               random_state=seed, init="pca").fit_transform(x)
+    emb = TSNE(
+        n_components=2,
+        perplexity=min(30.0, max(2.0, (len(x) - 1) / 3)),
+        random_state=seed,
+        init="pca",
+    ).fit_transform(x)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
     for ax, labels, title in ((axes[0], groups, "skeleton group"), (axes[1], actions, "action")):
         for lab in sorted(set(labels)):

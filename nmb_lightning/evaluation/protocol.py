@@ -24,8 +24,11 @@ from .baselines import crossfade
 SETTINGS = ("in_skel", "cross", "retarget")
 # "gt": the target's own first transition-length frames, scored by the same code — what a
 # real motion scores on these pairs (a reference row, not a method)
-METHODS = {"in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion", "gt"),
-           "cross": ("ours_ddim", "ours_ddpm"), "retarget": ("ours_ddpm",)}
+METHODS = {
+    "in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion", "gt"),
+    "cross": ("ours_ddim", "ours_ddpm"),
+    "retarget": ("ours_ddpm",),
+}
 MIN_GT = 20  # GT clips must be longer than this (F.2)
 
 
@@ -43,8 +46,9 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         if self.metric_source not in ("export", "features"):
-            raise ValueError(f"metric_source must be export or features, got "
-                             f"{self.metric_source!r}")
+            raise ValueError(
+                f"metric_source must be export or features, got {self.metric_source!r}"
+            )
 
 
 @dataclass
@@ -61,11 +65,19 @@ class Evaluator:
     defines FID's space (default: ``engine``'s, as the paper; one fixed encoder makes the FIDs
     of different models comparable)."""
 
-    def __init__(self, engine: BlendEngine, cache: MotionCache, cfg: EvalConfig,
-                 anytop: BlendEngine | None = None, fid_engine: BlendEngine | None = None):
+    def __init__(
+        self,
+        engine: BlendEngine,
+        cache: MotionCache,
+        cfg: EvalConfig,
+        anytop: BlendEngine | None = None,
+        fid_engine: BlendEngine | None = None,
+    ):
         if not engine.semantic:
-            raise ValueError("evaluation needs the NMB checkpoint (its encoder defines FID); "
-                             "pass an AnyTop checkpoint as the anytop baseline instead")
+            raise ValueError(
+                "evaluation needs the NMB checkpoint (its encoder defines FID); "
+                "pass an AnyTop checkpoint as the anytop baseline instead"
+            )
         if fid_engine is not None and not fid_engine.semantic:
             raise ValueError("fid_ckpt must be an NMB checkpoint: its encoder defines FID")
         self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
@@ -80,13 +92,22 @@ class Evaluator:
         if name not in self._chars:
             data = character_data(self.cache, name)
             names = data.record.joint_names
-            clips = {c.stem: flatten_positions(positions_from_features(
-                self.cache.load_clip(name, c.stem).astype(np.float64)), names)
-                for c in data.record.clips if c.n_frames > MIN_GT}
+            clips = {
+                c.stem: flatten_positions(
+                    positions_from_features(self.cache.load_clip(name, c.stem).astype(np.float64)),
+                    names,
+                )
+                for c in data.record.clips
+                if c.n_frames > MIN_GT
+            }
             rng = np.random.default_rng(self.cfg.seed)
             jerks = [F.jerk(x) for x in clips.values()]
-            self._chars[name] = _Char(data, clips, float(np.nanmean(jerks)) if jerks else
-                                      float("nan"), F.gt_intra_div(list(clips.values()), rng))
+            self._chars[name] = _Char(
+                data,
+                clips,
+                float(np.nanmean(jerks)) if jerks else float("nan"),
+                F.gt_intra_div(list(clips.values()), rng),
+            )
         return self._chars[name]
 
     def pool(self, name: str) -> list[np.ndarray]:
@@ -97,8 +118,7 @@ class Evaluator:
 
     def subject(self, spec: str) -> Subject:
         char, stem = spec.split("/", 1)
-        return cached_subject(self.cache, char, stem, data=self.character(char).data,
-                              source=spec)
+        return cached_subject(self.cache, char, stem, data=self.character(char).data, source=spec)
 
     # --- one pair ----------------------------------------------------------------------------
     @property
@@ -106,8 +126,9 @@ class Evaluator:
         """FID in another model's encoder: the evaluated model's own-encoder FID is kept beside."""
         return self.fid_engine is not self.engine
 
-    def codes(self, subject: Subject, features: np.ndarray | None = None,
-              own: bool = False) -> np.ndarray:
+    def codes(
+        self, subject: Subject, features: np.ndarray | None = None, own: bool = False
+    ) -> np.ndarray:
         """Per-frame semantic codes (T, d) of a clip, the rest-pose slot dropped (F.6), in the
         FID encoder (``own``: the evaluated model's). An input clip's codes are computed once,
         whichever methods score it."""
@@ -121,8 +142,15 @@ class Evaluator:
             self._codes[key] = z
         return z
 
-    def _fid_codes(self, setting: str, ref: Subject, tgt: Subject, tl: Timeline,
-                   outputs: list[np.ndarray], own: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _fid_codes(
+        self,
+        setting: str,
+        ref: Subject,
+        tgt: Subject,
+        tl: Timeline,
+        outputs: list[np.ndarray],
+        own: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(generated, reference) codes of one pair: the transition windows of the outputs
         against the real motion they should resemble."""
         s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
@@ -130,8 +158,9 @@ class Evaluator:
         if setting == "retarget":
             return gen, self.codes(tgt, own=own)
         n = int(min(self.cfg.fid_window * self.cfg.overlap, s, tgt.n_frames))
-        return gen, np.concatenate([self.codes(tgt, own=own)[:n],
-                                    self.codes(ref, own=own)[s - n:s]])
+        return gen, np.concatenate(
+            [self.codes(tgt, own=own)[:n], self.codes(ref, own=own)[s - n : s]]
+        )
 
     def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
         """Generate and score one pair; returns the per-pair record."""
@@ -158,37 +187,63 @@ class Evaluator:
                 raise ValueError("the anytop baseline needs anytop_ckpt=<AnyTop checkpoint>")
             sampler = "ddpm" if method.endswith("ddpm") else "ddim"
             reps = 1 if (setting == "in_skel" and sampler == "ddim") else cfg.repetitions
-            res = engine.blend(ref, tgt, overlap=cfg.overlap, schedule=cfg.schedule,
-                               mode=tl.mode, sampler=sampler, steps=cfg.steps,
-                               repetitions=reps, seed=seed)
+            res = engine.blend(
+                ref,
+                tgt,
+                overlap=cfg.overlap,
+                schedule=cfg.schedule,
+                mode=tl.mode,
+                sampler=sampler,
+                steps=cfg.steps,
+                repetitions=reps,
+                seed=seed,
+            )
             for k in range(len(res.features)):
                 if cfg.metric_source == "features":
                     pos = positions_from_features(res.features[k])
                 else:
-                    ex = features_to_motion(res.features[k], ref.character,
-                                            frame_time=ref.frame_time, mode=cfg.reconstruction)
+                    ex = features_to_motion(
+                        res.features[k],
+                        ref.character,
+                        frame_time=ref.frame_time,
+                        mode=cfg.reconstruction,
+                    )
                     pos = positions_of(ex.motion)
                 outputs.append((flatten_positions(pos, names), res.features[k]))
         feats = [f for _, f in outputs]
         gen_codes, ref_codes = self._fid_codes(setting, ref, tgt, tl, feats, own=False)
-        rec = {"setting": setting, "method": method, "ref": ref.source, "tgt": tgt.source,
-               "character": ref.character.name, "transition": [s, e],
-               "samples": [o[0][s:e] for o in outputs], "gen_codes": gen_codes,
-               "ref_codes": ref_codes, "seconds": time.perf_counter() - t0}
+        rec = {
+            "setting": setting,
+            "method": method,
+            "ref": ref.source,
+            "tgt": tgt.source,
+            "character": ref.character.name,
+            "transition": [s, e],
+            "samples": [o[0][s:e] for o in outputs],
+            "gen_codes": gen_codes,
+            "ref_codes": ref_codes,
+            "seconds": time.perf_counter() - t0,
+        }
         if self.common_fid:
             rec["gen_codes_own"], rec["ref_codes_own"] = self._fid_codes(
-                setting, ref, tgt, tl, feats, own=True)
+                setting, ref, tgt, tl, feats, own=True
+            )
         return rec
 
 
-def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[str, str]],
-                   progress=None) -> dict:
+def evaluate_pairs(
+    ev: Evaluator, setting: str, method: str, pairs: list[tuple[str, str]], progress=None
+) -> dict:
     """Every pair through one method; the paper's aggregation plus per-character means."""
     for r, t in pairs:
         for spec in (r, t):
             ev._sources[spec.split("/")[0]].append(spec.split("/", 1)[1])
-    metrics = {"fid": FID(), "proximity": Proximity(), "jerk_ratio": JerkRatio(),
-               "intra_div_diff": IntraDivDiff()}
+    metrics = {
+        "fid": FID(),
+        "proximity": Proximity(),
+        "jerk_ratio": JerkRatio(),
+        "intra_div_diff": IntraDivDiff(),
+    }
     if ev.common_fid:  # the evaluated model's own encoder, beside the common one
         metrics["fid_own"] = FID()
     per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -215,9 +270,14 @@ def evaluate_pairs(ev: Evaluator, setting: str, method: str, pairs: list[tuple[s
             progress(setting, method, k + 1, len(pairs), rec)
     summary = {n: {k: float(v) for k, v in m.compute().items()} for n, m in metrics.items()}
     chars = {c: {k: float(np.nanmean(v)) for k, v in d.items()} for c, d in per_char.items()}
-    return {"setting": setting, "method": method, "pairs": len(pairs), "metrics": summary,
-            "per_character": chars, "median_seconds_per_pair": float(np.median(seconds))
-            if seconds else float("nan")}
+    return {
+        "setting": setting,
+        "method": method,
+        "pairs": len(pairs),
+        "metrics": summary,
+        "per_character": chars,
+        "median_seconds_per_pair": float(np.median(seconds)) if seconds else float("nan"),
+    }
 
 
 def _fmt(m: dict, se: bool = False) -> str:
@@ -235,15 +295,20 @@ def format_table(results: list[dict]) -> str:
     """The paper's tables: FID mean ± SE, the others mean ± std (F.6, F.7); the Jerk ratio,
     heavy-tailed, also as median [quartiles]."""
     own = any("fid_own" in r["metrics"] for r in results)
-    lines = ["| setting | method | pairs | FID ↓ | " + ("FID own encoder ↓ | " if own else "")
-             + "Proximity ↓ | Jerk ratio ~1 | Jerk ratio median [IQR] | IntraDivDiff ↓ |",
-             "|---|---|---|---|" + ("---|" if own else "") + "---|---|---|---|"]
+    lines = [
+        "| setting | method | pairs | FID ↓ | "
+        + ("FID own encoder ↓ | " if own else "")
+        + "Proximity ↓ | Jerk ratio ~1 | Jerk ratio median [IQR] | IntraDivDiff ↓ |",
+        "|---|---|---|---|" + ("---|" if own else "") + "---|---|---|---|",
+    ]
     for r in results:
         m = r["metrics"]
         own_cell = (_fmt(m["fid_own"], True) if "fid_own" in m else "n/a") + " | " if own else ""
-        lines.append(f"| {r['setting']} | {r['method']} | {r['pairs']} | {_fmt(m['fid'], True)} | "
-                     f"{own_cell}{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
-                     f"{_quartiles(m['jerk_ratio'])} | {_fmt(m['intra_div_diff'])} |")
+        lines.append(
+            f"| {r['setting']} | {r['method']} | {r['pairs']} | {_fmt(m['fid'], True)} | "
+            f"{own_cell}{_fmt(m['proximity'])} | {_fmt(m['jerk_ratio'])} | "
+            f"{_quartiles(m['jerk_ratio'])} | {_fmt(m['intra_div_diff'])} |"
+        )
     return "\n".join(lines)
 
 

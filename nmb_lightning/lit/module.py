@@ -20,9 +20,11 @@ def _rng_states() -> dict:
 
     kind, keys, pos, has_gauss, cached = np.random.get_state()
     # plain tensors and numbers, so checkpoints load with torch.load(weights_only=True)
-    return {"torch": torch.get_rng_state(), "numpy": (kind, torch.from_numpy(keys.copy()), pos,
-                                                      has_gauss, cached),
-            "python": random.getstate()}
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": (kind, torch.from_numpy(keys.copy()), pos, has_gauss, cached),
+        "python": random.getstate(),
+    }
 
 
 def _set_rng_states(states: dict) -> None:
@@ -44,9 +46,16 @@ class NMBLitModule(L.LightningModule):
     step is skipped (``nan_policy="skip"``) or the run stops (``"stop"``), naming the clips.
     """
 
-    def __init__(self, net: MotionAutoencoder, optimizer: Callable,
-                 scheduler: Callable | None = None, diffusion_steps: int = 100,
-                 lambda_rot: float = 1.0, nan_policy: str = "skip", compile: bool = False):
+    def __init__(
+        self,
+        net: MotionAutoencoder,
+        optimizer: Callable,
+        scheduler: Callable | None = None,
+        diffusion_steps: int = 100,
+        lambda_rot: float = 1.0,
+        nan_policy: str = "skip",
+        compile: bool = False,
+    ):
         super().__init__()
         if nan_policy not in ("skip", "stop"):
             raise ValueError(f"nan_policy must be 'skip' or 'stop', got {nan_policy!r}")
@@ -61,8 +70,9 @@ class NMBLitModule(L.LightningModule):
         # checkpoint under "nmb" as plain data.
         self.inference_config: InferenceConfig | None = None
 
-    def _loss(self, batch: MotionBatch, generator: torch.Generator | None = None
-              ) -> dict[str, torch.Tensor]:
+    def _loss(
+        self, batch: MotionBatch, generator: torch.Generator | None = None
+    ) -> dict[str, torch.Tensor]:
         x0 = batch.motion
         n = len(batch)
         dev = x0.device
@@ -72,14 +82,14 @@ class NMBLitModule(L.LightningModule):
         cond = batch.condition()
         z = self.net.encode(x0, cond)
         x0_hat = self.net(x_t, t, cond, z)
-        return diffusion_loss(x0, x0_hat, batch.mean, batch.std, batch.frame_mask,
-                              batch.joint_mask, self.lambda_rot)
+        return diffusion_loss(
+            x0, x0_hat, batch.mean, batch.std, batch.frame_mask, batch.joint_mask, self.lambda_rot
+        )
 
     def training_step(self, batch: MotionBatch, batch_idx: int):
         losses = self._loss(batch)
         if not torch.isfinite(losses["loss"]):
-            msg = (f"non-finite loss at step {self.global_step} on clips "
-                   f"{', '.join(batch.clips)}")
+            msg = f"non-finite loss at step {self.global_step} on clips {', '.join(batch.clips)}"
             if self.hparams.nan_policy == "stop":
                 raise FloatingPointError(msg)
             self.print(f"warning: {msg}; step skipped")
@@ -113,5 +123,7 @@ class NMBLitModule(L.LightningModule):
         opt = self.optimizer_factory(params=self.parameters())
         if self.scheduler_factory is None:
             return opt
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": self.scheduler_factory(opt),
-                                                   "interval": "step"}}
+        return {
+            "optimizer": opt,
+            "lr_scheduler": {"scheduler": self.scheduler_factory(opt), "interval": "step"},
+        }

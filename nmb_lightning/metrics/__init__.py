@@ -4,5 +4,17 @@ from .classes import FID, IntraDivDiff, JerkRatio, Proximity
 from .functional import fid, gt_intra_div, intra_div, jerk, patched_nn, proximity
 from .inputs import flatten_positions, metric_positions
 
-__all__ = ["FID", "IntraDivDiff", "JerkRatio", "Proximity", "fid", "flatten_positions",
-           "gt_intra_div", "intra_div", "jerk", "metric_positions", "patched_nn", "proximity"]
+__all__ = [
+    "FID",
+    "IntraDivDiff",
+    "JerkRatio",
+    "Proximity",
+    "fid",
+    "flatten_positions",
+    "gt_intra_div",
+    "intra_div",
+    "jerk",
+    "metric_positions",
+    "patched_nn",
+    "proximity",
+]

@@ -40,15 +40,28 @@ class _PerSample(Metric):
         n = v.numel()
         if n == 0:
             nan = torch.tensor(float("nan"), dtype=torch.float64)
-            return {"mean": nan, "std": nan, "se": nan, "median": nan, "q1": nan, "q3": nan,
-                    "n": torch.tensor(0)}
-        std = v.std(unbiased=self.standard_error) if n > 1 else torch.tensor(0.0,
-                                                                               dtype=v.dtype)
+            return {
+                "mean": nan,
+                "std": nan,
+                "se": nan,
+                "median": nan,
+                "q1": nan,
+                "q3": nan,
+                "n": torch.tensor(0),
+            }
+        std = v.std(unbiased=self.standard_error) if n > 1 else torch.tensor(0.0, dtype=v.dtype)
         se = (v.std(unbiased=True) / n**0.5) if n > 1 else torch.tensor(float("nan"))
         # quartiles and median interpolated as numpy does (not torch.median's lower middle)
         q1, med, q3 = torch.quantile(v, torch.tensor([0.25, 0.5, 0.75], dtype=v.dtype))
-        return {"mean": v.mean(), "std": std, "se": se, "median": med, "q1": q1, "q3": q3,
-                "n": torch.tensor(n)}
+        return {
+            "mean": v.mean(),
+            "std": std,
+            "se": se,
+            "median": med,
+            "q1": q1,
+            "q3": q3,
+            "n": torch.tensor(n),
+        }
 
 
 class FID(_PerSample):
@@ -56,8 +69,9 @@ class FID(_PerSample):
 
     standard_error = True
 
-    def update(self, generated: np.ndarray | torch.Tensor,
-               reference: np.ndarray | torch.Tensor) -> None:
+    def update(
+        self, generated: np.ndarray | torch.Tensor, reference: np.ndarray | torch.Tensor
+    ) -> None:
         self._add(F.fid(_np(generated), _np(reference)))
 
 
@@ -91,10 +105,12 @@ class IntraDivDiff(_PerSample):
 
     def update(self, transition: np.ndarray, gt_intra_div: float, seed: int = 0) -> None:
         rng = np.random.default_rng(seed)
-        self._add(abs(F.intra_div(_np(transition), rng, self.window, self.samples)
-                      - gt_intra_div))
+        self._add(abs(F.intra_div(_np(transition), rng, self.window, self.samples) - gt_intra_div))
 
 
 def _np(x) -> np.ndarray:
-    return x.detach().cpu().double().numpy() if isinstance(x, torch.Tensor) else np.asarray(
-        x, dtype=np.float64)
+    return (
+        x.detach().cpu().double().numpy()
+        if isinstance(x, torch.Tensor)
+        else np.asarray(x, dtype=np.float64)
+    )

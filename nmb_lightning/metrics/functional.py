@@ -36,13 +36,15 @@ def frame_costs(query: np.ndarray, db: np.ndarray) -> np.ndarray:
 
     q = torch.from_numpy(np.ascontiguousarray(query, dtype=np.float64)).reshape(len(query), -1, 3)
     d = torch.from_numpy(np.ascontiguousarray(db, dtype=np.float64)).reshape(len(db), -1, 3)
-    dist = torch.cdist(q.transpose(0, 1), d.transpose(0, 1),
-                       compute_mode="donot_use_mm_for_euclid_dist")  # (J, L, N)
+    dist = torch.cdist(
+        q.transpose(0, 1), d.transpose(0, 1), compute_mode="donot_use_mm_for_euclid_dist"
+    )  # (J, L, N)
     return dist.mean(0).numpy()
 
 
-def patched_nn(query: np.ndarray, db: np.ndarray, tmin: int = TMIN,
-               costs: np.ndarray | None = None) -> float:
+def patched_nn(
+    query: np.ndarray, db: np.ndarray, tmin: int = TMIN, costs: np.ndarray | None = None
+) -> float:
     """Patched nearest neighbour (spec F.3): the query cut into contiguous segments of at
     least ``tmin`` frames, each matched to contiguous frames of ``db``, minimising the summed
     frame cost; returned per query frame. ``inf`` when no segmentation fits.
@@ -84,8 +86,12 @@ def proximity(query: np.ndarray, pool: list[np.ndarray], tmin: int = TMIN) -> fl
         return float("inf")
     costs = frame_costs(query, np.concatenate(clips))
     edges = np.cumsum([0] + [len(c) for c in clips])
-    return float(min(patched_nn(query, c, tmin, costs[:, a:b])
-                     for c, a, b in zip(clips, edges[:-1], edges[1:], strict=True)))
+    return float(
+        min(
+            patched_nn(query, c, tmin, costs[:, a:b])
+            for c, a, b in zip(clips, edges[:-1], edges[1:], strict=True)
+        )
+    )
 
 
 def jerk(x: np.ndarray) -> float:
@@ -102,19 +108,22 @@ def avg_per_frame_dist(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt((d * d).sum(-1)).mean())
 
 
-def intra_div(x: np.ndarray, rng: np.random.Generator, window: int = TMIN,
-              samples: int = 10) -> float:
+def intra_div(
+    x: np.ndarray, rng: np.random.Generator, window: int = TMIN, samples: int = 10
+) -> float:
     """Mean distance between ``samples`` random pairs of ``window``-frame windows of ``x``
     (starts uniform in [0, len − window)); NaN when the clip is shorter than 2 windows."""
     if len(x) < 2 * window:
         return float("nan")
     starts = rng.integers(0, len(x) - window, size=(samples, 2))
-    return float(np.mean([avg_per_frame_dist(x[s:s + window], x[t:t + window])
-                          for s, t in starts]))
+    return float(
+        np.mean([avg_per_frame_dist(x[s : s + window], x[t : t + window]) for s, t in starts])
+    )
 
 
-def gt_intra_div(clips: list[np.ndarray], rng: np.random.Generator, window: int = TMIN,
-                 samples: int = 10) -> float:
+def gt_intra_div(
+    clips: list[np.ndarray], rng: np.random.Generator, window: int = TMIN, samples: int = 10
+) -> float:
     """:func:`intra_div` averaged over a character's clips longer than 2 windows."""
     vals = [intra_div(c, rng, window, samples) for c in clips if len(c) > 2 * window]
     return float(np.mean(vals)) if vals else float("nan")
@@ -137,12 +146,22 @@ def fid(a: np.ndarray, b: np.ndarray, eps: float = 1e-6) -> float:
             covmean = linalg.sqrtm((s1 + off) @ (s2 + off))
     if np.iscomplexobj(covmean):
         if np.abs(covmean.imag).max() > 1e-3:
-            warnings.warn(f"FID: imaginary part {np.abs(covmean.imag).max():.2e} dropped",
-                          stacklevel=2)
+            warnings.warn(
+                f"FID: imaginary part {np.abs(covmean.imag).max():.2e} dropped", stacklevel=2
+            )
         covmean = covmean.real
     diff = mu1 - mu2
     return float(diff @ diff + np.trace(s1) + np.trace(s2) - 2 * np.trace(covmean))
 
 
-__all__ = ["avg_per_frame_dist", "fid", "frame_costs", "gt_intra_div", "intra_div", "jerk",
-           "joint_errors", "patched_nn", "proximity"]
+__all__ = [
+    "avg_per_frame_dist",
+    "fid",
+    "frame_costs",
+    "gt_intra_div",
+    "intra_div",
+    "jerk",
+    "joint_errors",
+    "patched_nn",
+    "proximity",
+]

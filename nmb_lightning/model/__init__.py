@@ -9,5 +9,11 @@ from .networks import (
     build_model,
 )
 
-__all__ = ["ABLATION_SLOTS", "MotionAutoencoder", "SemanticEncoder", "StochasticDecoder",
-           "ablation_slots", "build_model"]
+__all__ = [
+    "ABLATION_SLOTS",
+    "MotionAutoencoder",
+    "SemanticEncoder",
+    "StochasticDecoder",
+    "ablation_slots",
+    "build_model",
+]

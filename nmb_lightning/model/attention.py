@@ -19,8 +19,9 @@ from .dropout import FastDropout, fast_dropout
 NEG = -1e9
 
 
-def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor, p: float,
-           training: bool) -> torch.Tensor:
+def attend(
+    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor, p: float, training: bool
+) -> torch.Tensor:
     """softmax(q kᵀ/√d + mask) v with dropout p on the probabilities while training.
 
     Without dropout this is PyTorch's fused kernel; with it, the probabilities are dropped by
@@ -32,8 +33,7 @@ def attend(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor
     return fast_dropout(torch.softmax(scores, dim=-1), p, True) @ v
 
 
-def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor
-           ) -> torch.Tensor:
+def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """The fused kernel on 4-D views: with 5-D inputs PyTorch's CPU dispatcher falls back to
     its unfused path (3.7x slower for the temporal attention of a 112-frame blend)."""
     if q.dim() != 5:
@@ -44,8 +44,12 @@ def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor
         m4 = mask.reshape(1, mask.shape[2], n_q, n_k)
     else:
         m4 = mask.expand(*lead, mask.shape[2], n_q, n_k).reshape(-1, mask.shape[2], n_q, n_k)
-    out = F.scaled_dot_product_attention(q.reshape(-1, h, n_q, dh), k.reshape(-1, h, n_k, dh),
-                                         v.reshape(-1, h, n_k, dh), attn_mask=m4)
+    out = F.scaled_dot_product_attention(
+        q.reshape(-1, h, n_q, dh),
+        k.reshape(-1, h, n_k, dh),
+        v.reshape(-1, h, n_k, dh),
+        attn_mask=m4,
+    )
     return out.view(*lead, h, n_q, dh)
 
 
@@ -64,8 +68,9 @@ class RelationTables(nn.Module):
         return table.view(table.shape[0], self.heads, self.dh)  # (types, H, dh)
 
 
-def _code_onehot(distances: torch.Tensor, relations: torch.Tensor, n_dist: int, n_rel: int,
-                 dtype: torch.dtype) -> torch.Tensor:
+def _code_onehot(
+    distances: torch.Tensor, relations: torch.Tensor, n_dist: int, n_rel: int, dtype: torch.dtype
+) -> torch.Tensor:
     """(B, J, J, n_dist + n_rel): one-hot of each pair's distance code, then relation code."""
     return torch.cat([F.one_hot(distances, n_dist), F.one_hot(relations, n_rel)], -1).to(dtype)
 
@@ -80,8 +85,15 @@ class SpatialAttention(nn.Module):
     per-type scores with the pairs' one-hot codes, never materialising per-head index copies.
     """
 
-    def __init__(self, d: int, heads: int, dropout: float = 0.1, bias_form: str = "key_i",
-                 tables: RelationTables | None = None, n_codes: int = 6):
+    def __init__(
+        self,
+        d: int,
+        heads: int,
+        dropout: float = 0.1,
+        bias_form: str = "key_i",
+        tables: RelationTables | None = None,
+        n_codes: int = 6,
+    ):
         super().__init__()
         if bias_form not in ("key_i", "standard"):
             raise ValueError(f"bias_form must be 'key_i' or 'standard', got {bias_form!r}")
@@ -90,11 +102,15 @@ class SpatialAttention(nn.Module):
         self.out = nn.Linear(d, d)
         self.drop = FastDropout(dropout)
         self.p = dropout
-        self.tables = tables if tables is not None else RelationTables(d, heads, n_codes,
-                                                                           n_codes)
+        self.tables = tables if tables is not None else RelationTables(d, heads, n_codes, n_codes)
 
-    def forward(self, h: torch.Tensor, distances: torch.Tensor, relations: torch.Tensor,
-                joint_mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self,
+        h: torch.Tensor,
+        distances: torch.Tensor,
+        relations: torch.Tensor,
+        joint_mask: torch.Tensor,
+    ) -> torch.Tensor:
         """h (B, T, J, d); distances, relations (B, J, J) long; joint_mask (B, J) bool."""
         b, t, j, d = h.shape
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 1, 4, 2, 5)

@@ -25,11 +25,20 @@ class EnrichmentBlock(nn.Module):
     encoder fewer slots; ``None`` = all).
     """
 
-    def __init__(self, d: int, name_dim: int, n_features: int = 13,
-                 slots: list[int] | None = None, name_dropout: float = 0.1):
+    def __init__(
+        self,
+        d: int,
+        name_dim: int,
+        n_features: int = 13,
+        slots: list[int] | None = None,
+        name_dropout: float = 0.1,
+    ):
         super().__init__()
-        self.register_buffer("slots", torch.tensor(slots if slots is not None else
-                                                   list(range(n_features))), persistent=False)
+        self.register_buffer(
+            "slots",
+            torch.tensor(slots if slots is not None else list(range(n_features))),
+            persistent=False,
+        )
         f = len(self.slots)
         self.root = nn.Linear(f, d)
         self.joint = nn.Linear(f, d)
@@ -42,12 +51,22 @@ class EnrichmentBlock(nn.Module):
     def _split(x: torch.Tensor, root: nn.Linear, joint: nn.Linear) -> torch.Tensor:
         return torch.cat([root(x[..., :1, :]), joint(x[..., 1:, :])], dim=-2)
 
-    def forward(self, motion: torch.Tensor, rest: torch.Tensor, names: torch.Tensor,
-                crop_start: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self,
+        motion: torch.Tensor,
+        rest: torch.Tensor,
+        names: torch.Tensor,
+        crop_start: torch.Tensor,
+    ) -> torch.Tensor:
         """motion (B, T, J, F), rest (B, J, F), names (B, J, D), crop_start (B,)."""
         motion, rest = motion[..., self.slots], rest[..., self.slots]
-        tokens = torch.cat([self._split(rest, self.rest_root, self.rest_joint)[:, None],
-                            self._split(motion, self.root, self.joint)], dim=1)
+        tokens = torch.cat(
+            [
+                self._split(rest, self.rest_root, self.rest_joint)[:, None],
+                self._split(motion, self.root, self.joint),
+            ],
+            dim=1,
+        )
         tokens = tokens + self.names(names)[:, None]
         n_t = motion.shape[1]
         pos = torch.arange(n_t + 1, device=motion.device)[None].expand(motion.shape[0], -1)

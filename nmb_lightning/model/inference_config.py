@@ -26,20 +26,30 @@ class CharacterStats:
     std: np.ndarray
 
     def matches(self, joint_names: list[str] | tuple[str, ...], parents) -> bool:
-        return tuple(joint_names) == self.joint_names and tuple(
-            int(p) for p in parents) == self.parents
+        return (
+            tuple(joint_names) == self.joint_names
+            and tuple(int(p) for p in parents) == self.parents
+        )
 
     def to_dict(self) -> dict:
-        return {"joint_names": list(self.joint_names), "parents": list(self.parents),
-                "mean": torch.from_numpy(np.asarray(self.mean, np.float32)),
-                "std": torch.from_numpy(np.asarray(self.std, np.float32))}
+        return {
+            "joint_names": list(self.joint_names),
+            "parents": list(self.parents),
+            "mean": torch.from_numpy(np.asarray(self.mean, np.float32)),
+            "std": torch.from_numpy(np.asarray(self.std, np.float32)),
+        }
 
     @classmethod
     def from_dict(cls, d: Mapping) -> CharacterStats:
-        arr = lambda v: (v.numpy() if isinstance(v, torch.Tensor) else  # noqa: E731
-                         np.asarray(v)).astype(np.float32)
-        return cls(tuple(d["joint_names"]), tuple(int(p) for p in d["parents"]),
-                   arr(d["mean"]), arr(d["std"]))
+        def arr(v) -> np.ndarray:
+            return (v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v)).astype(np.float32)
+
+        return cls(
+            tuple(d["joint_names"]),
+            tuple(int(p) for p in d["parents"]),
+            arr(d["mean"]),
+            arr(d["std"]),
+        )
 
 
 @dataclass
@@ -48,11 +58,11 @@ class InferenceConfig:
 
     net: dict
     diffusion_steps: int = 100
-    embedder: str = "minilm"       # joint-name embedder of the training cache
+    embedder: str = "minilm"  # joint-name embedder of the training cache
     temporal_window: int = 31
     tpose_row: str = "self"
     max_joints: int = 143
-    cache_dir: str | None = None   # the training cache, where it was (an override wins)
+    cache_dir: str | None = None  # the training cache, where it was (an override wins)
     data_dir: str | None = None
     code_version: str = ""
     characters: dict[str, CharacterStats] = field(default_factory=dict)
@@ -69,14 +79,18 @@ class InferenceConfig:
         training cache, as they always did)."""
         known = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in known and v is not None}
-        kw["characters"] = {n: CharacterStats.from_dict(c)
-                            for n, c in (d.get("characters") or {}).items()}
+        kw["characters"] = {
+            n: CharacterStats.from_dict(c) for n, c in (d.get("characters") or {}).items()
+        }
         return cls(**kw)
 
 
-
-def trained_stats(characters: Mapping[str, CharacterStats], name: str,
-                  joint_names: list[str] | tuple[str, ...], parents) -> CharacterStats | None:
+def trained_stats(
+    characters: Mapping[str, CharacterStats],
+    name: str,
+    joint_names: list[str] | tuple[str, ...],
+    parents,
+) -> CharacterStats | None:
     """The training statistics of a skeleton: by character name, else the one trained
     character with exactly these joints and parents; None for an unseen skeleton."""
     c = characters.get(name)

@@ -34,10 +34,18 @@ class STTLayer(nn.Module):
     attention) or ``"after"`` (paper: after the FFN).
     """
 
-    def __init__(self, d: int = 128, heads: int = 4, ffn: int = 1024, dropout: float = 0.1,
-                 timestep: bool = False, modulation: str | None = None,
-                 bias_form: str = "key_i", tables: RelationTables | None = None,
-                 n_codes: int = 6):
+    def __init__(
+        self,
+        d: int = 128,
+        heads: int = 4,
+        ffn: int = 1024,
+        dropout: float = 0.1,
+        timestep: bool = False,
+        modulation: str | None = None,
+        bias_form: str = "key_i",
+        tables: RelationTables | None = None,
+        n_codes: int = 6,
+    ):
         super().__init__()
         if modulation not in (None, "inside", "after"):
             raise ValueError(f"modulation must be None, 'inside' or 'after', got {modulation!r}")
@@ -49,15 +57,26 @@ class STTLayer(nn.Module):
         if modulation:
             self.modulation = SemanticModulation(d, dropout)
             self.norm_m = nn.LayerNorm(d)
-        self.ffn = nn.Sequential(nn.Linear(d, ffn), nn.GELU(), FastDropout(dropout),
-                                 nn.Linear(ffn, d), FastDropout(dropout))
+        self.ffn = nn.Sequential(
+            nn.Linear(d, ffn),
+            nn.GELU(),
+            FastDropout(dropout),
+            nn.Linear(ffn, d),
+            FastDropout(dropout),
+        )
 
-    def forward(self, h: torch.Tensor, cond: dict, temb: torch.Tensor | None = None,
-                z: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        h: torch.Tensor,
+        cond: dict,
+        temb: torch.Tensor | None = None,
+        z: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         if self.time is not None:
             h = h + self.time(temb)[:, None, None, :]
-        h = self.norm_s(h + self.spatial(h, cond["distances"], cond["relations"],
-                                         cond["joint_mask"]))
+        h = self.norm_s(
+            h + self.spatial(h, cond["distances"], cond["relations"], cond["joint_mask"])
+        )
         h = self.norm_t(h + self.temporal(h, cond["temporal_mask"]))
         if self.placement == "inside":
             h = self.norm_m(h + self.modulation(h, z))

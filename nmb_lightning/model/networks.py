@@ -30,8 +30,9 @@ def ablation_slots(name: str) -> list[int]:
     try:
         return ABLATION_SLOTS[name]
     except KeyError:
-        raise ValueError(f"unknown feature ablation {name!r} (choose "
-                         f"{', '.join(ABLATION_SLOTS)})") from None
+        raise ValueError(
+            f"unknown feature ablation {name!r} (choose {', '.join(ABLATION_SLOTS)})"
+        ) from None
 
 
 def run_layer(layer: nn.Module, checkpoint: bool, *args) -> torch.Tensor:
@@ -44,11 +45,11 @@ def run_layer(layer: nn.Module, checkpoint: bool, *args) -> torch.Tensor:
     return layer(*args)
 
 
-def _layers(n: int, shared_tables: bool, d: int, heads: int, n_codes: int = 6,
-            **kw) -> nn.ModuleList:
+def _layers(
+    n: int, shared_tables: bool, d: int, heads: int, n_codes: int = 6, **kw
+) -> nn.ModuleList:
     tables = RelationTables(d, heads, n_codes, n_codes) if shared_tables else None
-    return nn.ModuleList(STTLayer(d, heads, tables=tables, n_codes=n_codes, **kw)
-                         for _ in range(n))
+    return nn.ModuleList(STTLayer(d, heads, tables=tables, n_codes=n_codes, **kw) for _ in range(n))
 
 
 POOLS = ("mean", "virtual")
@@ -78,8 +79,12 @@ def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tu
         out[:, j:, :j] = REAL_VIRTUAL
         return out.masked_fill(eye | ~pair_ok, 0)
 
-    cond = {**cond, "joint_mask": mask, "distances": extend(cond["distances"]),
-            "relations": extend(cond["relations"])}
+    cond = {
+        **cond,
+        "joint_mask": mask,
+        "distances": extend(cond["distances"]),
+        "relations": extend(cond["relations"]),
+    }
     return h, cond
 
 
@@ -93,17 +98,31 @@ class SemanticEncoder(nn.Module):
     crop offset, as in the decoder) or ``local`` (frames 1..T whatever the crop).
     """
 
-    def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
-                 ffn: int = 1024, dropout: float = 0.1, head_depth: int = 2,
-                 slots: list[int] | None = None, bias_form: str = "key_i",
-                 shared_tables: bool = False, checkpointing: bool = False,
-                 pool: str = "mean", virtual_joints: int = 5, positions: str = "crop"):
+    def __init__(
+        self,
+        name_dim: int,
+        d: int = 128,
+        layers: int = 4,
+        heads: int = 4,
+        ffn: int = 1024,
+        dropout: float = 0.1,
+        head_depth: int = 2,
+        slots: list[int] | None = None,
+        bias_form: str = "key_i",
+        shared_tables: bool = False,
+        checkpointing: bool = False,
+        pool: str = "mean",
+        virtual_joints: int = 5,
+        positions: str = "crop",
+    ):
         super().__init__()
         if pool not in POOLS:
             raise ValueError(f"pool must be one of {', '.join(POOLS)}, got {pool!r}")
         if positions not in ENCODER_POSITIONS:
-            raise ValueError(f"encoder positions must be one of {', '.join(ENCODER_POSITIONS)}, "
-                             f"got {positions!r}")
+            raise ValueError(
+                f"encoder positions must be one of {', '.join(ENCODER_POSITIONS)}, "
+                f"got {positions!r}"
+            )
         if pool == "virtual" and virtual_joints < 1:
             raise ValueError(f"pool=virtual needs virtual_joints >= 1, got {virtual_joints}")
         self.checkpointing, self.positions = checkpointing, positions
@@ -113,8 +132,16 @@ class SemanticEncoder(nn.Module):
             self.virtual = nn.Parameter(torch.empty(virtual_joints, d))
             with torch.no_grad():  # orthogonal × 0.02, as released: diverse tokens at the start
                 nn.init.orthogonal_(self.virtual).mul_(0.02)
-        self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
-                              bias_form=bias_form, n_codes=8 if self.virtual is not None else 6)
+        self.layers = _layers(
+            layers,
+            shared_tables,
+            d,
+            heads,
+            ffn=ffn,
+            dropout=dropout,
+            bias_form=bias_form,
+            n_codes=8 if self.virtual is not None else 6,
+        )
         in_d = d * (virtual_joints if self.virtual is not None else 1)
         dims = [in_d] + [(in_d + d) // 2] * (head_depth - 1) + [d]
         head: list[nn.Module] = []
@@ -125,15 +152,16 @@ class SemanticEncoder(nn.Module):
         self.head = nn.Sequential(*head)
 
     def forward(self, x0: torch.Tensor, cond: dict) -> torch.Tensor:
-        crop = cond["crop_start"] if self.positions == "crop" else torch.zeros_like(
-            cond["crop_start"])
+        crop = (
+            cond["crop_start"] if self.positions == "crop" else torch.zeros_like(cond["crop_start"])
+        )
         h = self.embed(x0, cond["rest"], cond["names"], crop)
         if self.virtual is not None:
             h, cond = with_virtual_joints(h, self.virtual, cond)
         for layer in self.layers:
             h = run_layer(layer, self.checkpointing, h, cond)
         if self.virtual is not None:
-            pooled = h[:, :, -self.virtual.shape[0]:].flatten(2)
+            pooled = h[:, :, -self.virtual.shape[0] :].flatten(2)
         else:
             w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
             pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
@@ -144,23 +172,43 @@ class StochasticDecoder(nn.Module):
     """Enrichment on x_t + L decoder layers (timestep embedding, optional semantic modulation)
     + root/joint output heads → x̂0 (B, T, J, 13)."""
 
-    def __init__(self, name_dim: int, d: int = 128, layers: int = 4, heads: int = 4,
-                 ffn: int = 1024, dropout: float = 0.1, modulation: str | None = "inside",
-                 slots: list[int] | None = None, bias_form: str = "key_i",
-                 shared_tables: bool = False, n_features: int = 13,
-                 checkpointing: bool = False):
+    def __init__(
+        self,
+        name_dim: int,
+        d: int = 128,
+        layers: int = 4,
+        heads: int = 4,
+        ffn: int = 1024,
+        dropout: float = 0.1,
+        modulation: str | None = "inside",
+        slots: list[int] | None = None,
+        bias_form: str = "key_i",
+        shared_tables: bool = False,
+        n_features: int = 13,
+        checkpointing: bool = False,
+    ):
         super().__init__()
         self.d = d
         self.checkpointing = checkpointing
         self.embed = EnrichmentBlock(d, name_dim, slots=slots)
-        self.layers = _layers(layers, shared_tables, d, heads, ffn=ffn, dropout=dropout,
-                              timestep=True, modulation=modulation, bias_form=bias_form)
+        self.layers = _layers(
+            layers,
+            shared_tables,
+            d,
+            heads,
+            ffn=ffn,
+            dropout=dropout,
+            timestep=True,
+            modulation=modulation,
+            bias_form=bias_form,
+        )
         self.root_head = nn.Linear(d, n_features)
         self.joint_head = nn.Linear(d, n_features)
         self.modulated = modulation is not None
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor, cond: dict,
-                z: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, x_t: torch.Tensor, t: torch.Tensor, cond: dict, z: torch.Tensor | None = None
+    ) -> torch.Tensor:
         if self.modulated and z is None:
             raise ValueError("this decoder is conditioned: pass the semantic codes z")
         h = self.embed(x_t, cond["rest"], cond["names"], cond["crop_start"])
@@ -184,17 +232,31 @@ class MotionAutoencoder(nn.Module):
     def encode(self, x0: torch.Tensor, cond: dict) -> torch.Tensor | None:
         return None if self.encoder is None else self.encoder(x0, cond)
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor, cond: dict,
-                z: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, x_t: torch.Tensor, t: torch.Tensor, cond: dict, z: torch.Tensor | None = None
+    ) -> torch.Tensor:
         return self.decoder(x_t, t, cond, z)
 
 
-def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4, heads: int = 4,
-                ffn: int = 1024, dropout: float = 0.1, modulation: str = "inside",
-                head_depth: int = 2, ablation: str = "none", ablation_target: str = "encoder",
-                bias_form: str = "key_i", shared_tables: bool | None = None,
-                checkpointing: bool = False, pool: str = "mean", virtual_joints: int = 5,
-                encoder_positions: str = "crop") -> MotionAutoencoder:
+def build_model(
+    name_dim: int,
+    kind: str = "nmb",
+    d: int = 128,
+    layers: int = 4,
+    heads: int = 4,
+    ffn: int = 1024,
+    dropout: float = 0.1,
+    modulation: str = "inside",
+    head_depth: int = 2,
+    ablation: str = "none",
+    ablation_target: str = "encoder",
+    bias_form: str = "key_i",
+    shared_tables: bool | None = None,
+    checkpointing: bool = False,
+    pool: str = "mean",
+    virtual_joints: int = 5,
+    encoder_positions: str = "crop",
+) -> MotionAutoencoder:
     """The model from plain config values (Hydra calls this).
 
     kind: ``nmb`` or ``anytop``. ablation: ``none``/``wo_rot``/``wo_vel`` removes feature slots
@@ -209,13 +271,30 @@ def build_model(name_dim: int, kind: str = "nmb", d: int = 128, layers: int = 4,
         raise ValueError(f"ablation_target must be 'encoder' or 'both', got {ablation_target!r}")
     slots = ablation_slots(ablation)
     shared = (kind == "anytop") if shared_tables is None else shared_tables
-    common = dict(d=d, layers=layers, heads=heads, ffn=ffn, dropout=dropout, bias_form=bias_form,
-                  shared_tables=shared, checkpointing=checkpointing)
+    common = dict(
+        d=d,
+        layers=layers,
+        heads=heads,
+        ffn=ffn,
+        dropout=dropout,
+        bias_form=bias_form,
+        shared_tables=shared,
+        checkpointing=checkpointing,
+    )
     dec_slots = slots if ablation_target == "both" else None
     if kind == "anytop":
-        return MotionAutoencoder(StochasticDecoder(name_dim, modulation=None, slots=dec_slots,
-                                                   **common))
+        return MotionAutoencoder(
+            StochasticDecoder(name_dim, modulation=None, slots=dec_slots, **common)
+        )
     return MotionAutoencoder(
         StochasticDecoder(name_dim, modulation=modulation, slots=dec_slots, **common),
-        SemanticEncoder(name_dim, head_depth=head_depth, slots=slots, pool=pool,
-                        virtual_joints=virtual_joints, positions=encoder_positions, **common))
+        SemanticEncoder(
+            name_dim,
+            head_depth=head_depth,
+            slots=slots,
+            pool=pool,
+            virtual_joints=virtual_joints,
+            positions=encoder_positions,
+            **common,
+        ),
+    )

@@ -29,19 +29,32 @@ class ReferenceWeightsError(ValueError):
 def _renames(layers: int, head_depth: int, pool: str) -> dict[str, str]:
     """reference key -> our key, for every parameter that maps one to one."""
     out: dict[str, str] = {}
-    embed = {"root_embedding": "root", "joint_embedding": "joint",
-             "tpos_root_embedding": "rest_root", "tpos_joint_embedding": "rest_joint",
-             "text_embedding": "names.1"}
-    layer = {"spatial_attn.model.output_layer": "spatial.out", "spatial_norm": "norm_s",
-             "temporal_attn.model.out_proj": "temporal.out", "temporal_norm": "norm_t",
-             "ffn.0": "ffn.0", "ffn.3": "ffn.3", "ffn_norm": "norm_f"}
+    embed = {
+        "root_embedding": "root",
+        "joint_embedding": "joint",
+        "tpos_root_embedding": "rest_root",
+        "tpos_joint_embedding": "rest_joint",
+        "text_embedding": "names.1",
+    }
+    layer = {
+        "spatial_attn.model.output_layer": "spatial.out",
+        "spatial_norm": "norm_s",
+        "temporal_attn.model.out_proj": "temporal.out",
+        "temporal_norm": "norm_t",
+        "ffn.0": "ffn.0",
+        "ffn.3": "ffn.3",
+        "ffn_norm": "norm_f",
+    }
     tables = {"topo_q": "dist_q", "topo_k": "dist_k", "edge_q": "rel_q", "edge_k": "rel_k"}
-    modulation = {"cross_attn.query_projector.0": "modulation.gate.0",
-                  "cross_attn.query_projector.1": "modulation.gate.1",
-                  "cross_attn.query_projector.3": "modulation.gate.3",
-                  "cross_attn.value_map": "modulation.value",
-                  "cross_attn.out_proj": "modulation.out", "cross_norm": "norm_m",
-                  "timestep_embed": "time"}
+    modulation = {
+        "cross_attn.query_projector.0": "modulation.gate.0",
+        "cross_attn.query_projector.1": "modulation.gate.1",
+        "cross_attn.query_projector.3": "modulation.gate.3",
+        "cross_attn.value_map": "modulation.value",
+        "cross_attn.out_proj": "modulation.out",
+        "cross_norm": "norm_m",
+        "timestep_embed": "time",
+    }
     for ref, ours, decoder in ((ENC, "encoder", False), (DEC, "decoder", True)):
         for a, b in embed.items():
             for p in ("weight", "bias"):
@@ -56,7 +69,8 @@ def _renames(layers: int, head_depth: int, pool: str) -> dict[str, str]:
             out[f"{src}.temporal_attn.model.in_proj_bias"] = f"{dst}.temporal.qkv.bias"
             for a, b in tables.items():
                 out[f"{src}.spatial_attn.model.graph_embed.{a}.weight"] = (
-                    f"{dst}.spatial.tables.{b}")
+                    f"{dst}.spatial.tables.{b}"
+                )
     # the projection head: Linear, GELU, Dropout, ... — the Linears sit at indices 0, 3, 6, …
     for k in range(head_depth):
         for p in ("weight", "bias"):
@@ -76,13 +90,17 @@ def _fused(layers: int) -> dict[str, str]:
         for n in range(layers):
             for p in ("weight", "bias"):
                 out[f"{ours}.layers.{n}.spatial.qkv.{p}"] = (
-                    f"{ref}.backbone.layers.{n}.spatial_attn.model.linear_{{}}.{p}")
+                    f"{ref}.backbone.layers.{n}.spatial_attn.model.linear_{{}}.{p}"
+                )
     return out
 
 
 def _count_layers(state: Mapping[str, torch.Tensor], prefix: str) -> int:
-    ids = {int(m.group(1)) for k in state
-           if (m := re.match(re.escape(prefix) + r"\.backbone\.layers\.(\d+)\.", k))}
+    ids = {
+        int(m.group(1))
+        for k in state
+        if (m := re.match(re.escape(prefix) + r"\.backbone\.layers\.(\d+)\.", k))
+    }
     return max(ids) + 1 if ids else 0
 
 
@@ -95,43 +113,60 @@ def reference_config(state: Mapping[str, torch.Tensor], args: Mapping | None = N
     args = dict(args or {})
     key = f"{ENC}.input_process.root_embedding.weight"
     if key not in state:
-        raise ReferenceWeightsError(f"{key}: missing; not a state dict of the released NMB "
-                                    "model (MoDiffAE with a semantic encoder)")
+        raise ReferenceWeightsError(
+            f"{key}: missing; not a state dict of the released NMB "
+            "model (MoDiffAE with a semantic encoder)"
+        )
     d, n_feat = state[key].shape
     if n_feat != 13:
-        raise ReferenceWeightsError(f"{key}: {n_feat} input features; nmb_lightning's "
-                                    "representation has 13")
+        raise ReferenceWeightsError(
+            f"{key}: {n_feat} input features; nmb_lightning's representation has 13"
+        )
     enc_layers, dec_layers = _count_layers(state, ENC), _count_layers(state, DEC)
     if enc_layers != dec_layers:
         raise ReferenceWeightsError(
             f"{ENC}.backbone.layers: {enc_layers} encoder and {dec_layers} decoder layers; "
-            "nmb_lightning builds both networks with the same depth")
+            "nmb_lightning builds both networks with the same depth"
+        )
     if f"{DEC}.backbone.layers.0.cross_attn.query_projector.0.weight" not in state:
         raise ReferenceWeightsError(
             f"{DEC}.backbone.layers.0.cross_attn.query_projector.0.weight: missing; only the "
-            "'semantic_modulation' conditioning maps onto nmb_lightning's decoder")
-    head = sorted(int(m.group(1)) for k in state
-                  if (m := re.match(rf"{ENC}\.projection_head\.(\d+)\.weight$", k)))
+            "'semantic_modulation' conditioning maps onto nmb_lightning's decoder"
+        )
+    head = sorted(
+        int(m.group(1))
+        for k in state
+        if (m := re.match(rf"{ENC}\.projection_head\.(\d+)\.weight$", k))
+    )
     if not head:
-        raise ReferenceWeightsError(f"{ENC}.projection_head: a single-Linear head "
-                                    "(projection_head_depth 0) has no counterpart here")
+        raise ReferenceWeightsError(
+            f"{ENC}.projection_head: a single-Linear head "
+            "(projection_head_depth 0) has no counterpart here"
+        )
     virtual = state.get(f"{ENC}.v_joint_emb")
     heads = int(args.get("num_heads", args.get("heads", 4)))
     if d % heads:
         raise ReferenceWeightsError(f"width {d} is not divisible by {heads} heads")
     return {
         "name_dim": int(state[f"{ENC}.input_process.text_embedding.weight"].shape[1]),
-        "kind": "nmb", "d": int(d), "layers": enc_layers, "heads": heads,
+        "kind": "nmb",
+        "d": int(d),
+        "layers": enc_layers,
+        "heads": heads,
         "ffn": int(state[f"{ENC}.backbone.layers.0.ffn.0.weight"].shape[0]),
-        "dropout": float(args.get("dropout", 0.1)), "modulation": "inside",
-        "head_depth": len(head), "bias_form": "key_i", "shared_tables": False,
+        "dropout": float(args.get("dropout", 0.1)),
+        "modulation": "inside",
+        "head_depth": len(head),
+        "bias_form": "key_i",
+        "shared_tables": False,
         "pool": "virtual" if virtual is not None else "mean",
         "virtual_joints": int(virtual.shape[0]) if virtual is not None else 5,
     }
 
 
-def from_reference(state: Mapping[str, torch.Tensor], config: Mapping | None = None
-                   ) -> dict[str, torch.Tensor]:
+def from_reference(
+    state: Mapping[str, torch.Tensor], config: Mapping | None = None
+) -> dict[str, torch.Tensor]:
     """Our state dict from a reference one; every reference key must be used.
 
     Raises :class:`ReferenceWeightsError` naming the first key that has no counterpart (or
@@ -159,8 +194,9 @@ def from_reference(state: Mapping[str, torch.Tensor], config: Mapping | None = N
         out[ours] = torch.cat(parts, dim=0)
     extra = [k for k in state if k not in used]
     if extra:
-        raise ReferenceWeightsError(f"{extra[0]}: no counterpart in nmb_lightning's model "
-                                    f"({len(extra)} unmapped key(s))")
+        raise ReferenceWeightsError(
+            f"{extra[0]}: no counterpart in nmb_lightning's model ({len(extra)} unmapped key(s))"
+        )
     return {k: v.detach().clone().float() for k, v in out.items()}
 
 
@@ -189,8 +225,10 @@ def load_reference_state(path: str | Path) -> dict[str, torch.Tensor]:
     except FileNotFoundError:
         raise ReferenceWeightsError(f"{path}: no such file") from None
     except Exception as exc:
-        raise ReferenceWeightsError(f"{path}: not a readable PyTorch file ({type(exc).__name__}: "
-                                    f"{str(exc).splitlines()[0][:120]})") from None
+        raise ReferenceWeightsError(
+            f"{path}: not a readable PyTorch file ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0][:120]})"
+        ) from None
     for key in ("model", "state_dict", "model_state_dict"):
         if isinstance(obj, dict) and isinstance(obj.get(key), dict):
             obj = obj[key]
@@ -199,9 +237,15 @@ def load_reference_state(path: str | Path) -> dict[str, torch.Tensor]:
     return obj
 
 
-def convert_checkpoint(src: str | Path, out: str | Path, *, args_path: str | Path | None = None,
-                       cache_dir: str | None = None, embedder: str = "t5-base",
-                       diffusion_steps: int = 100) -> dict:
+def convert_checkpoint(
+    src: str | Path,
+    out: str | Path,
+    *,
+    args_path: str | Path | None = None,
+    cache_dir: str | None = None,
+    embedder: str = "t5-base",
+    diffusion_steps: int = 100,
+) -> dict:
     """Write a checkpoint of ours from a reference ``model*.pt`` (+ its ``args.json``).
 
     The result loads with :func:`~nmb_lightning.blending.checkpoint.load_checkpoint`; the
@@ -219,9 +263,16 @@ def convert_checkpoint(src: str | Path, out: str | Path, *, args_path: str | Pat
     cfg = reference_config(state, args)
     ours = from_reference(state, cfg)
     window = int(args.get("temporal_window", 31))
-    config = {"net": cfg, "diffusion_steps": int(args.get("diffusion_steps", diffusion_steps)),
-              "cache_dir": cache_dir, "embedder": embedder, "temporal_window": window,
-              "tpose_row": "self", "max_joints": 143, "source": {"reference": str(src)}}
+    config = {
+        "net": cfg,
+        "diffusion_steps": int(args.get("diffusion_steps", diffusion_steps)),
+        "cache_dir": cache_dir,
+        "embedder": embedder,
+        "temporal_window": window,
+        "tpose_row": "self",
+        "max_joints": 143,
+        "source": {"reference": str(src)},
+    }
     with atomic_path(Path(out).expanduser()) as tmp:
         torch.save({"state_dict": {f"net.{k}": v for k, v in ours.items()}, "nmb": config}, tmp)
     return config
@@ -231,8 +282,10 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import sys
 
-    p = argparse.ArgumentParser(prog="python -m nmb_lightning.model.reference",
-                                description="Convert a checkpoint of the released NMB code.")
+    p = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.model.reference",
+        description="Convert a checkpoint of the released NMB code.",
+    )
     p.add_argument("model", help="the reference model*.pt")
     p.add_argument("--out", required=True, help="the checkpoint to write (.ckpt)")
     p.add_argument("--args", help="the reference's args.json (default: beside the model)")
@@ -244,8 +297,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     net = cfg["net"]
-    print(f"wrote {a.out}: d={net['d']} layers={net['layers']} heads={net['heads']} "
-          f"pool={net['pool']} name_dim={net['name_dim']}")
+    print(
+        f"wrote {a.out}: d={net['d']} layers={net['layers']} heads={net['heads']} "
+        f"pool={net['pool']} name_dim={net['name_dim']}"
+    )
     return 0
 
 

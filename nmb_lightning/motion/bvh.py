@@ -106,8 +106,9 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
     if i == len(lines):
         raise BVHError(source, "file is empty")
     if lines[i].strip().upper() != "HIERARCHY":
-        raise BVHError(source, f"expected 'HIERARCHY' as the first line, found {_show(lines[i])}",
-                       i + 1)
+        raise BVHError(
+            source, f"expected 'HIERARCHY' as the first line, found {_show(lines[i])}", i + 1
+        )
     nodes: list[_Node] = []
     stack: list[int] = []  # indices into nodes of open blocks
     pending: int | None = None  # node waiting for its '{'
@@ -122,8 +123,11 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
         if kw == "MOTION":
             if pending is not None or stack:
                 open_name = nodes[(stack or [pending])[-1]].name or "End Site"
-                raise BVHError(source, f"truncated hierarchy: block of {open_name!r} is not "
-                               f"closed before MOTION", lineno)
+                raise BVHError(
+                    source,
+                    f"truncated hierarchy: block of {open_name!r} is not closed before MOTION",
+                    lineno,
+                )
             if not nodes:
                 raise BVHError(source, "hierarchy has no ROOT", lineno)
             return nodes, k
@@ -132,8 +136,9 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
             for ch in s:
                 if ch == "{":
                     if pending is None:
-                        raise BVHError(source, "unexpected '{' (no ROOT, JOINT or End Site "
-                                       "before it)", lineno)
+                        raise BVHError(
+                            source, "unexpected '{' (no ROOT, JOINT or End Site before it)", lineno
+                        )
                     nodes[pending].opened = True
                     stack.append(pending)
                     pending = None
@@ -149,18 +154,22 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
                         root_closed = True
             continue
         if pending is not None:
-            raise BVHError(source, f"expected '{{' after {_label(nodes[pending])}, found "
-                           f"{_show(s)}", lineno)
+            raise BVHError(
+                source, f"expected '{{' after {_label(nodes[pending])}, found {_show(s)}", lineno
+            )
         trailing_brace = s.endswith("{")
         body = s[:-1].rstrip() if trailing_brace else s
         if kw in ("ROOT", "JOINT"):
-            name = body[len(head):].strip()
+            name = body[len(head) :].strip()
             if not name:
                 raise BVHError(source, f"{kw} without a name", lineno)
             if kw == "ROOT":
                 if root_closed or stack or nodes:
-                    raise BVHError(source, "several ROOT joints: only one skeleton per file is "
-                                   "supported", lineno)
+                    raise BVHError(
+                        source,
+                        "several ROOT joints: only one skeleton per file is supported",
+                        lineno,
+                    )
                 parent = -1
             else:
                 if not stack:
@@ -178,8 +187,11 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
             if nodes[stack[-1]].is_end_site:
                 raise BVHError(source, "End Site inside an End Site block", lineno)
             m = _END_NAME.search(body)
-            nodes.append(_Node(name=m.group(1) if m else None, parent=stack[-1], line=lineno,
-                               is_end_site=True))
+            nodes.append(
+                _Node(
+                    name=m.group(1) if m else None, parent=stack[-1], line=lineno, is_end_site=True
+                )
+            )
             pending = len(nodes) - 1
         elif kw == "OFFSET":
             node = _current(nodes, stack, "OFFSET", source, lineno)
@@ -201,28 +213,37 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
             count = int(toks[0])
             names = toks[1:]
             if count != len(names):
-                raise BVHError(source, f"CHANNELS declares {count} channels but names "
-                               f"{len(names)}", lineno)
+                raise BVHError(
+                    source, f"CHANNELS declares {count} channels but names {len(names)}", lineno
+                )
             chans = []
             for c in names:
                 canon = _CHANNEL_NAMES.get(c.lower())
                 if canon is None:
-                    raise BVHError(source, f"unknown channel name {c!r} (expected X/Y/Z "
-                                   "position or rotation)", lineno)
+                    raise BVHError(
+                        source,
+                        f"unknown channel name {c!r} (expected X/Y/Z position or rotation)",
+                        lineno,
+                    )
                 if canon in chans:
                     raise BVHError(source, f"channel {canon} listed twice", lineno)
                 chans.append(canon)
             node.channels = tuple(chans)
         else:
-            raise BVHError(source, f"unexpected {_show(s)} in HIERARCHY (expected JOINT, "
-                           "End Site, OFFSET, CHANNELS, '{' or '}')", lineno)
+            raise BVHError(
+                source,
+                f"unexpected {_show(s)} in HIERARCHY (expected JOINT, "
+                "End Site, OFFSET, CHANNELS, '{' or '}')",
+                lineno,
+            )
         if trailing_brace:
             nodes[pending].opened = True  # type: ignore[index]
             stack.append(pending)  # type: ignore[arg-type]
             pending = None
     if pending is not None or stack:
-        raise BVHError(source, "truncated hierarchy: the file ends inside a joint block",
-                       len(lines))
+        raise BVHError(
+            source, "truncated hierarchy: the file ends inside a joint block", len(lines)
+        )
     raise BVHError(source, "no MOTION section (the file ends after the hierarchy)", len(lines))
 
 
@@ -233,8 +254,11 @@ def _current(nodes: list[_Node], stack: list[int], what: str, source: str, linen
 
 
 def _label(node: _Node) -> str:
-    return f"End Site under line {node.line}" if node.is_end_site and not node.name else (
-        f"joint {node.name!r}")
+    return (
+        f"End Site under line {node.line}"
+        if node.is_end_site and not node.name
+        else (f"joint {node.name!r}")
+    )
 
 
 def _show(s: str, width: int = 40) -> str:
@@ -269,14 +293,21 @@ def _joints_from_nodes(nodes: list[_Node], source: str):
             name, k = base, 2
             while name in seen:  # generated names must not collide with real joints
                 if node.name:
-                    raise BVHError(source, f"duplicate joint name {name!r} (End Site comment; "
-                                   f"first defined on line {seen[name]})", node.line)
+                    raise BVHError(
+                        source,
+                        f"duplicate joint name {name!r} (End Site comment; "
+                        f"first defined on line {seen[name]})",
+                        node.line,
+                    )
                 name, k = f"{base}{k}", k + 1
         else:
             name = node.name  # type: ignore[assignment]
             if name in seen:
-                raise BVHError(source, f"duplicate joint name {name!r} (first defined on line "
-                               f"{seen[name]})", node.line)
+                raise BVHError(
+                    source,
+                    f"duplicate joint name {name!r} (first defined on line {seen[name]})",
+                    node.line,
+                )
         seen[name] = node.line
         node.index = len(names)
         names.append(name)
@@ -322,12 +353,12 @@ def _parse_motion(lines, motion_line, channels, names, source):
     data_lines = [(k + 1, ln) for k, ln in enumerate(lines[i:], start=i) if ln.strip()]
     if len(data_lines) != n_frames:
         where = data_lines[-1][0] if data_lines else lineno
-        raise BVHError(source, f"'Frames: {n_frames}' but {len(data_lines)} motion lines follow",
-                       where)
+        raise BVHError(
+            source, f"'Frames: {n_frames}' but {len(data_lines)} motion lines follow", where
+        )
     try:
         # numpy's C reader; it also rejects rows whose column count differs from the first
-        values = np.loadtxt([ln for _, ln in data_lines], dtype=np.float64, comments=None,
-                            ndmin=2)
+        values = np.loadtxt([ln for _, ln in data_lines], dtype=np.float64, comments=None, ndmin=2)
     except ValueError:
         values = None
     if values is None or values.shape != (n_frames, n_chan):
@@ -336,8 +367,9 @@ def _parse_motion(lines, motion_line, channels, names, source):
     if bad.any():
         f, c = np.argwhere(bad)[0]
         joint, chan = _channel_at(channels, names, int(c))
-        raise BVHError(source, f"non-finite value {values[f, c]} for {joint} {chan}",
-                       data_lines[f][0])
+        raise BVHError(
+            source, f"non-finite value {values[f, c]} for {joint} {chan}", data_lines[f][0]
+        )
     return n_frames, frame_time, values
 
 
@@ -346,8 +378,9 @@ def _diagnose_motion_lines(data_lines, n_chan: int, source: str) -> None:
     for ln_no, ln in data_lines:
         toks = ln.split()
         if len(toks) != n_chan:
-            raise BVHError(source, f"expected {n_chan} values on a motion line, found "
-                           f"{len(toks)}", ln_no)
+            raise BVHError(
+                source, f"expected {n_chan} values on a motion line, found {len(toks)}", ln_no
+            )
         for tok in toks:
             try:
                 float(tok)
@@ -410,8 +443,10 @@ def save_bvh(
     unwrapped over time so curves stay continuous in Blender.
     """
     with atomic_path(path) as tmp:
-        tmp.write_text(format_bvh(motion, euler_order=euler_order, frame_time=frame_time,
-                                  precision=precision), encoding="utf-8")
+        tmp.write_text(
+            format_bvh(motion, euler_order=euler_order, frame_time=frame_time, precision=precision),
+            encoding="utf-8",
+        )
 
 
 def format_bvh(
@@ -423,8 +458,10 @@ def format_bvh(
 ) -> str:
     """The text of :func:`save_bvh`."""
     num = f"%.{precision}g"
-    channels = [_reorder(name, ch, euler_order) for name, ch in zip(motion.names, motion.channels,
-                                                                   strict=True)]
+    channels = [
+        _reorder(name, ch, euler_order)
+        for name, ch in zip(motion.names, motion.channels, strict=True)
+    ]
     children = motion.skeleton.children
     _check_depth_first(children)
     out: list[str] = ["HIERARCHY"]
@@ -433,8 +470,14 @@ def format_bvh(
         ind = "\t" * depth
         off = " ".join(num % v for v in motion.offsets[j])
         if not channels[j] and not children[j] and j != 0:
-            out.extend([f"{ind}End Site #name: {motion.names[j]}", f"{ind}{{",
-                        f"{ind}\tOFFSET {off}", f"{ind}}}"])
+            out.extend(
+                [
+                    f"{ind}End Site #name: {motion.names[j]}",
+                    f"{ind}{{",
+                    f"{ind}\tOFFSET {off}",
+                    f"{ind}}}",
+                ]
+            )
             return
         out.append(f"{ind}{'ROOT' if j == 0 else 'JOINT'} {motion.names[j]}")
         out.append(f"{ind}{{")
@@ -463,8 +506,9 @@ def _check_depth_first(children) -> None:
         order.append(j)
         stack.extend(reversed(children[j]))
     if order != list(range(len(children))):
-        raise ValueError("joints must be in depth-first order to be written as BVH (the order "
-                         "load_bvh produces)")
+        raise ValueError(
+            "joints must be in depth-first order to be written as BVH (the order load_bvh produces)"
+        )
 
 
 def _reorder(name: str, chans: tuple[str, ...], euler_order) -> tuple[str, ...]:
@@ -494,8 +538,7 @@ def _transforms_to_channels(motion: Motion, channels) -> np.ndarray:
         order = rotation_order(chans)
         angles = None
         if order:
-            angles = np.unwrap(matrix_to_euler(motion.rotations[:, j], order), period=360.0,
-                               axis=0)
+            angles = np.unwrap(matrix_to_euler(motion.rotations[:, j], order), period=360.0, axis=0)
         k = 0
         for c in chans:
             if c in POSITION_CHANNELS:

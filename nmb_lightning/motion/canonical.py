@@ -35,8 +35,14 @@ from .motion import Motion
 HML_AVG_BONELEN = 0.20921
 SPLIT_THRESHOLD = 240
 SPLIT_LENGTH = 200
-CANONICAL_ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation",
-                           "Xrotation")
+CANONICAL_ROOT_CHANNELS = (
+    "Xposition",
+    "Yposition",
+    "Zposition",
+    "Zrotation",
+    "Yrotation",
+    "Xrotation",
+)
 CANONICAL_JOINT_CHANNELS = ("Zrotation", "Yrotation", "Xrotation")
 
 
@@ -142,8 +148,9 @@ def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion,
     # Facing of the first frame as it will be drawn (rest bones), so it is exactly +Z after.
     frame0 = rest.offsets.copy()
     frame0[0] = motion.translations[0, 0] * rest.scale
-    r = facing_rotations(forward_kinematics(local[0], frame0, rest.parents)[1],
-                         list(rest.face_joints), rest.yaw_deg)
+    r = facing_rotations(
+        forward_kinematics(local[0], frame0, rest.parents)[1], list(rest.face_joints), rest.yaw_deg
+    )
     local[:, 0] = r @ local[:, 0]
     root = (r @ motion.translations[:, 0, :, None])[..., 0]
     root[:, [0, 2]] -= root[0, [0, 2]]
@@ -154,8 +161,9 @@ def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion,
     channels = [CANONICAL_ROOT_CHANNELS] + [
         () if j in leaves else CANONICAL_JOINT_CHANNELS for j in range(1, motion.n_joints)
     ]
-    canon = motion.replace(offsets=rest.offsets.copy(), channels=channels, rotations=local,
-                           translations=translations)
+    canon = motion.replace(
+        offsets=rest.offsets.copy(), channels=channels, rotations=local, translations=translations
+    )
     positions = positions_from_global_rotations(r @ based, rest.offsets, root, rest.parents)
     return canon, positions
 
@@ -187,4 +195,3 @@ def choose_rest_file(paths: list[Path]) -> Path:
         if re.match(r"^_*idle", p.name, re.IGNORECASE):
             return p
     return ordered[0]
-

@@ -59,7 +59,11 @@ def truebones_characters() -> dict[str, CharacterInfo]:
     for r in _rows(_packaged("truebones_characters.tsv")):
         idx = tuple(int(v) for v in r["face_indices"].split(","))
         out[r["character"]] = CharacterInfo(
-            r["character"], r["group"], idx, float(r["yaw_deg"]), r["grounded"] == "1",
+            r["character"],
+            r["group"],
+            idx,
+            float(r["yaw_deg"]),
+            r["grounded"] == "1",
             r["connected_to_ground"] == "1",
         )
     return out
@@ -109,12 +113,19 @@ def _heuristic(skel: Skeleton) -> list[int] | None:
         for j in level:
             depth[int(j)] = d
     picks = []
-    for words, side in ((_HIP_WORDS, "R"), (_HIP_WORDS, "L"), (_SHOULDER_WORDS, "R"),
-                        (_SHOULDER_WORDS, "L")):
+    for words, side in (
+        (_HIP_WORDS, "R"),
+        (_HIP_WORDS, "L"),
+        (_SHOULDER_WORDS, "R"),
+        (_SHOULDER_WORDS, "L"),
+    ):
         found = None
         for w in words:
-            cands = [j for j, n in enumerate(skel.names)
-                     if w in n.rsplit(":", 1)[-1].lower() and joint_side(n) == side]
+            cands = [
+                j
+                for j, n in enumerate(skel.names)
+                if w in n.rsplit(":", 1)[-1].lower() and joint_side(n) == side
+            ]
             if cands:
                 found = min(cands, key=lambda j: (depth[j], j))
                 break
@@ -138,12 +149,15 @@ def resolve_face_joints(
     """Indices of [right hip, left hip, right shoulder, left shoulder] in ``skel``."""
     if names is not None:
         if len(names) != 4:
-            raise FaceJointsError(f"face joints need 4 names ({', '.join(FACE_ROLES)}), "
-                                  f"got {len(names)}")
+            raise FaceJointsError(
+                f"face joints need 4 names ({', '.join(FACE_ROLES)}), got {len(names)}"
+            )
         missing = [n for n in names if n not in skel.names]
         if missing:
-            raise FaceJointsError(f"face joint(s) {', '.join(map(repr, missing))} not in the "
-                                  f"skeleton (joints: {', '.join(skel.names)})")
+            raise FaceJointsError(
+                f"face joint(s) {', '.join(map(repr, missing))} not in the "
+                f"skeleton (joints: {', '.join(skel.names)})"
+            )
         return [skel.names.index(n) for n in names]
     for row in face_joint_table(tables):
         if row["character"] != character:

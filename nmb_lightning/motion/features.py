@@ -72,9 +72,9 @@ def extract_features(
     return out
 
 
-def root_trajectory(features: np.ndarray, root_xz0: np.ndarray | None = None) -> tuple[
-    np.ndarray, np.ndarray
-]:
+def root_trajectory(
+    features: np.ndarray, root_xz0: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Root positions (T, 3) and facing rotations (T, 3, 3) recovered from features.
 
     x/z integrate the root velocity (frame t-1's velocity is in frame t's facing frame), y is
@@ -115,7 +115,9 @@ def local_rotations_from_features(features: np.ndarray, parents: np.ndarray) -> 
 
 
 def positions_from_rotations(
-    features: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
+    features: np.ndarray,
+    parents: np.ndarray,
+    offsets: np.ndarray,
     root_xz0: np.ndarray | None = None,
 ) -> np.ndarray:
     """Global positions (T, J, 3) by FK of the 6D rotations on the rest ``offsets`` (J, 3)."""

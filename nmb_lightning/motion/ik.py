@@ -37,8 +37,9 @@ def skew(v: torch.Tensor) -> torch.Tensor:
     """(..., 3) -> (..., 3, 3) cross-product matrices."""
     z = torch.zeros_like(v[..., 0])
     x, y, w = v.unbind(-1)
-    return torch.stack([torch.stack([z, -w, y], -1), torch.stack([w, z, -x], -1),
-                        torch.stack([-y, x, z], -1)], -2)
+    return torch.stack(
+        [torch.stack([z, -w, y], -1), torch.stack([w, z, -x], -1), torch.stack([-y, x, z], -1)], -2
+    )
 
 
 def swing(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -51,8 +52,11 @@ def swing(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     opposite = c < -1 + 1e-7
     r = eye + k + (k @ k) / (1 + c).clamp(min=1e-7)[..., None, None]
     if bool(opposite.any()):
-        helper = torch.where(a[..., :1].abs() < 0.9, torch.tensor([1.0, 0, 0], dtype=a.dtype),
-                             torch.tensor([0, 1.0, 0], dtype=a.dtype))
+        helper = torch.where(
+            a[..., :1].abs() < 0.9,
+            torch.tensor([1.0, 0, 0], dtype=a.dtype),
+            torch.tensor([0, 1.0, 0], dtype=a.dtype),
+        )
         u = torch.nn.functional.normalize(torch.cross(a, helper, dim=-1), dim=-1)
         half = 2 * u[..., :, None] * u[..., None, :] - eye
         r = torch.where(opposite[..., None, None], half, r)
@@ -100,10 +104,18 @@ def _plan(parents: tuple[int, ...], usable: tuple[bool, ...]) -> tuple[_Level, .
                 slot.append(s)
                 pj.append(int(lv[k]))
                 pc.append(c)
-        out.append(_Level(lv, par[lv], np.asarray(single, dtype=np.int64),
-                          np.asarray([kids[int(lv[k])][0] for k in single], dtype=np.int64),
-                          np.asarray(multi, dtype=np.int64), np.asarray(slot, dtype=np.int64),
-                          np.asarray(pj, dtype=np.int64), np.asarray(pc, dtype=np.int64)))
+        out.append(
+            _Level(
+                lv,
+                par[lv],
+                np.asarray(single, dtype=np.int64),
+                np.asarray([kids[int(lv[k])][0] for k in single], dtype=np.int64),
+                np.asarray(multi, dtype=np.int64),
+                np.asarray(slot, dtype=np.int64),
+                np.asarray(pj, dtype=np.int64),
+                np.asarray(pc, dtype=np.int64),
+            )
+        )
     return tuple(out)
 
 
@@ -149,8 +161,9 @@ def solve_ik(
             rot[:, s] = swing(a, b) @ ref[:, s]
         if len(lv.multi):
             m = torch.as_tensor(lv.multi)
-            slot, pj, pc = (torch.as_tensor(v) for v in (lv.pair_slot, lv.pair_joint,
-                                                           lv.pair_child))
+            slot, pj, pc = (
+                torch.as_tensor(v) for v in (lv.pair_slot, lv.pair_joint, lv.pair_child)
+            )
             ref_m = ref[:, m]
             a = (ref_m[:, slot] @ unit[pc][..., None])[..., 0]
             b = torch.nn.functional.normalize(targets[:, pc] - x[:, pj], dim=-1, eps=1e-12)
@@ -167,8 +180,9 @@ def solve_ik(
     return g, global_positions(g, targets[:, 0], par, off)
 
 
-def global_positions(g: torch.Tensor, root: torch.Tensor, parents: tuple[int, ...] | list[int],
-                     offsets: torch.Tensor) -> torch.Tensor:
+def global_positions(
+    g: torch.Tensor, root: torch.Tensor, parents: tuple[int, ...] | list[int], offsets: torch.Tensor
+) -> torch.Tensor:
     """Joint positions (F, J, 3) of global rotations ``g`` with the root at ``root`` (F, 3)."""
     par = tuple(int(p) for p in parents)
     x = torch.empty(*g.shape[:-2], 3, dtype=g.dtype, device=g.device)
@@ -180,8 +194,14 @@ def global_positions(g: torch.Tensor, root: torch.Tensor, parents: tuple[int, ..
     return x
 
 
-def _refine(g: torch.Tensor, targets: torch.Tensor, parents: tuple[int, ...],
-            offsets: torch.Tensor, steps: int, lr: float) -> torch.Tensor:
+def _refine(
+    g: torch.Tensor,
+    targets: torch.Tensor,
+    parents: tuple[int, ...],
+    offsets: torch.Tensor,
+    steps: int,
+    lr: float,
+) -> torch.Tensor:
     """A few Adam steps on the 6D parameters of the global rotations toward the targets."""
     import roma
 

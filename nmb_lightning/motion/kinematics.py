@@ -34,9 +34,7 @@ def forward_kinematics(
     its global position.
     """
     rotations = np.asarray(rotations, dtype=np.float64)
-    translations = np.broadcast_to(
-        np.asarray(translations, dtype=np.float64), rotations.shape[:-1]
-    )
+    translations = np.broadcast_to(np.asarray(translations, dtype=np.float64), rotations.shape[:-1])
     g_rot = np.empty_like(rotations)
     g_pos = np.empty(rotations.shape[:-1], dtype=np.float64)
     g_rot[..., 0, :, :] = rotations[..., 0, :, :]

@@ -55,8 +55,10 @@ class Motion:
         self.translations = np.asarray(self.translations, dtype=np.float64)
         n = len(self.names)
         f = self.rotations.shape[0] if self.rotations.ndim == 4 else -1
-        if len(self.channels) != n or self.rotations.shape != (f, n, 3, 3) or (
-            self.translations.shape != (f, n, 3)
+        if (
+            len(self.channels) != n
+            or self.rotations.shape != (f, n, 3, 3)
+            or (self.translations.shape != (f, n, 3))
         ):
             raise ValueError(
                 f"motion arrays disagree: {n} joints, {len(self.channels)} channel layouts, "

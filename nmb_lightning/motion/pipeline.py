@@ -57,7 +57,9 @@ class Character:
         face = resolve_face_joints(rest.skeleton, name, face_joints, tables=face_tables)
         feet = foot_joints_for(rest.skeleton, name, group)
         pose = build_rest_pose(
-            rest, face, feet,
+            rest,
+            face,
+            feet,
             yaw_deg=info.yaw_deg if info else 0.0,
             grounded=info.grounded if info else True,
         )
@@ -71,8 +73,12 @@ class Character:
         face_joints: list[str] | tuple[str, ...] | None = None,
     ) -> Character:
         p = Path(path)
-        return _cached_character(str(p.resolve()), p.stat().st_mtime_ns, name,
-                                 tuple(face_joints) if face_joints else None)
+        return _cached_character(
+            str(p.resolve()),
+            p.stat().st_mtime_ns,
+            name,
+            tuple(face_joints) if face_joints else None,
+        )
 
     def canonical(self, motion: Motion) -> Motion:
         return canonicalize(motion, self.rest)
@@ -84,9 +90,14 @@ class Character:
             motion, positions = canonicalize_with_positions(motion, self.rest)
         else:
             positions = motion.global_positions()
-        feats = extract_features(positions, motion.rotations, motion.parents,
-                                 list(self.rest.face_joints), list(self.rest.foot_joints),
-                                 yaw_deg=self.rest.yaw_deg)
+        feats = extract_features(
+            positions,
+            motion.rotations,
+            motion.parents,
+            list(self.rest.face_joints),
+            list(self.rest.foot_joints),
+            yaw_deg=self.rest.yaw_deg,
+        )
         return motion, feats
 
     def features(self, motion: Motion, canonical: bool = True) -> np.ndarray:
@@ -104,8 +115,9 @@ def motion_features(
 ) -> np.ndarray:
     """Features of a motion taken as it is (no canonicalisation)."""
     _, positions = motion.global_transforms()
-    return extract_features(positions, motion.rotations, motion.parents, face_joints,
-                            foot_joints, yaw_deg=yaw_deg)
+    return extract_features(
+        positions, motion.rotations, motion.parents, face_joints, foot_joints, yaw_deg=yaw_deg
+    )
 
 
 def bvh_to_features(

@@ -57,8 +57,13 @@ def check_mode(mode: str) -> str:
     return mode
 
 
-def reconstruct(features: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
-                mode: str = "hybrid", refine_steps: int = 0) -> Reconstruction:
+def reconstruct(
+    features: np.ndarray,
+    parents: np.ndarray,
+    offsets: np.ndarray,
+    mode: str = "hybrid",
+    refine_steps: int = 0,
+) -> Reconstruction:
     """Rotations and positions of un-normalised features (T, J, 13) on a skeleton whose
     canonical rest offsets are ``offsets`` (J, 3)."""
     check_mode(mode)
@@ -73,34 +78,56 @@ def reconstruct(features: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
         return Reconstruction(local, pos, root, target)
     init = None
     if mode == "hybrid":
-        init = torch.from_numpy(global_rotations(local_rotations_from_features(feats, parents),
-                                                 parents))
+        init = torch.from_numpy(
+            global_rotations(local_rotations_from_features(feats, parents), parents)
+        )
     t = torch.from_numpy(target)
     g, pos = solve_ik(t, parents, offsets, init, refine_steps=refine_steps)
     local = local_from_global(g, parents).numpy()
     return Reconstruction(local, pos.numpy(), target[:, 0].copy(), target)
 
 
-def canonical_motion(rec: Reconstruction, names: list[str], parents: np.ndarray,
-                     offsets: np.ndarray, frame_time: float, source: str | None = None) -> Motion:
+def canonical_motion(
+    rec: Reconstruction,
+    names: list[str],
+    parents: np.ndarray,
+    offsets: np.ndarray,
+    frame_time: float,
+    source: str | None = None,
+) -> Motion:
     """The reconstruction as a Motion in canonical space (root 6 channels, joints 3, childless
     joints as named End Sites)."""
     n_j = len(names)
     has_child = np.zeros(n_j, dtype=bool)
     has_child[np.asarray(parents)[1:]] = True
     channels = [CANONICAL_ROOT_CHANNELS] + [
-        CANONICAL_JOINT_CHANNELS if has_child[j] else () for j in range(1, n_j)]
+        CANONICAL_JOINT_CHANNELS if has_child[j] else () for j in range(1, n_j)
+    ]
     local = rec.local_rotations.copy()
     local[:, ~has_child] = np.eye(3)
     local[:, 0] = rec.local_rotations[:, 0]
     trans = np.repeat(np.asarray(offsets, dtype=np.float64)[None], len(local), axis=0)
     trans[:, 0] = rec.root
-    return Motion(list(names), np.asarray(parents), np.asarray(offsets, dtype=np.float64),
-                  channels, local, trans, float(frame_time), source)
+    return Motion(
+        list(names),
+        np.asarray(parents),
+        np.asarray(offsets, dtype=np.float64),
+        channels,
+        local,
+        trans,
+        float(frame_time),
+        source,
+    )
 
 
-def to_original_space(motion: Motion, raw_offsets: np.ndarray, rest_rotations: np.ndarray,
-                      facing: np.ndarray, scale: float, ground: float) -> Motion:
+def to_original_space(
+    motion: Motion,
+    raw_offsets: np.ndarray,
+    rest_rotations: np.ndarray,
+    facing: np.ndarray,
+    scale: float,
+    ground: float,
+) -> Motion:
     """Undo canonicalisation (spec A.4): raw offsets and scale, rotations no longer relative to
     the rest pose, and the rest file's own orientation (``facing`` is the yaw that turned it
     onto +Z). The root keeps the canonical trajectory, at the origin in x/z."""
@@ -114,17 +141,28 @@ def to_original_space(motion: Motion, raw_offsets: np.ndarray, rest_rotations: n
     root = (facing.T @ (root / scale)[..., None])[..., 0]
     trans = np.repeat(np.asarray(raw_offsets, dtype=np.float64)[None], motion.n_frames, axis=0)
     trans[:, 0] = root
-    return motion.replace(offsets=np.asarray(raw_offsets, dtype=np.float64), rotations=local,
-                          translations=trans)
+    return motion.replace(
+        offsets=np.asarray(raw_offsets, dtype=np.float64), rotations=local, translations=trans
+    )
 
 
 def positions_of(motion: Motion) -> np.ndarray:
     """Global joint positions (F, J, 3) of a motion drawn with its rest offsets (the BVH as a
     viewer shows it; non-root position channels ignored)."""
-    return positions_from_global_rotations(global_rotations(motion.rotations, motion.parents),
-                                           motion.offsets, motion.translations[:, 0],
-                                           motion.parents)
+    return positions_from_global_rotations(
+        global_rotations(motion.rotations, motion.parents),
+        motion.offsets,
+        motion.translations[:, 0],
+        motion.parents,
+    )
 
 
-__all__ = ["MODES", "Reconstruction", "canonical_motion", "check_mode", "positions_of",
-           "reconstruct", "to_original_space"]
+__all__ = [
+    "MODES",
+    "Reconstruction",
+    "canonical_motion",
+    "check_mode",
+    "positions_of",
+    "reconstruct",
+    "to_original_space",
+]

@@ -83,8 +83,9 @@ def sixd_to_matrix(d6: np.ndarray) -> np.ndarray:
     z = np.cross(x, b)
     nz = np.linalg.norm(z, axis=-1, keepdims=True)
     if np.any(nz < 1e-12):
-        helper = np.where(np.abs(x[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]),
-                          np.array([0.0, 1.0, 0.0]))
+        helper = np.where(
+            np.abs(x[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+        )
         z = np.where(nz < 1e-12, np.cross(x, helper), z)
         nz = np.linalg.norm(z, axis=-1, keepdims=True)
     z = z / nz

@@ -40,8 +40,10 @@ class Skeleton:
         object.__setattr__(self, "offsets", np.asarray(self.offsets, dtype=np.float64))
         n = len(self.names)
         if parents.shape != (n,) or self.offsets.shape != (n, 3):
-            raise ValueError(f"skeleton arrays disagree: {n} names, parents {parents.shape}, "
-                             f"offsets {self.offsets.shape}")
+            raise ValueError(
+                f"skeleton arrays disagree: {n} names, parents {parents.shape}, "
+                f"offsets {self.offsets.shape}"
+            )
         if n == 0 or parents[0] != -1 or np.any(parents[1:] < 0):
             raise ValueError("skeleton needs exactly one root, at index 0")
         if np.any(parents[1:] >= np.arange(1, n)):

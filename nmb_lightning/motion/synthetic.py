@@ -31,67 +31,267 @@ from .synthetic_render import FRAME_TIME, render_tracks, rest_motion
 from .synthetic_rigs import CharacterSpec, Rig, build_rig
 
 __all__ = [
-    "DEFAULT_CHARACTERS", "DEFAULT_GAITS", "FRAME_TIME", "MOTIONS", "CharacterSpec", "GaitParams",
-    "Rig", "build_rig", "default_character", "generate_zoo", "render", "render_blend",
+    "DEFAULT_CHARACTERS",
+    "DEFAULT_GAITS",
+    "FRAME_TIME",
+    "MOTIONS",
+    "CharacterSpec",
+    "GaitParams",
+    "Rig",
+    "build_rig",
+    "default_character",
+    "generate_zoo",
+    "render",
+    "render_blend",
     "zoo_characters",
 ]
 
 # The zoo: five topology families, 10 to 58 joints, sizes of 6 to 400 raw units, and each its
 # own facing in the raw files.
 DEFAULT_CHARACTERS: tuple[CharacterSpec, ...] = (
-    CharacterSpec("Velociraptor", "bipeds", "biped", 90.0, facing_deg=90.0, feet="digitigrade",
-                  spine=3, neck=3, neck_deg=40.0, torso_deg=80.0, body_length=1.1, tail=8,
-                  tail_length=1.6, toes=2, arms="small", jaw=True, sway_gain=1.2),
-    CharacterSpec("Goblin", "bipeds", "biped", 95.0, facing_deg=-90.0, spine=3, neck=1,
-                  neck_deg=5.0, arms="human", root="Hips", position_channels=True),
-    CharacterSpec("Chick", "bipeds", "biped", 15.0, facing_deg=180.0, feet="tiny", spine=1,
-                  neck=0, torso_deg=50.0, body_length=0.8, cadence=1.6),
-    CharacterSpec("Wolf", "quadrupeds", "quadruped", 60.0, facing_deg=0.0, feet="digitigrade",
-                  spine=3, neck=2, neck_deg=55.0, body_length=1.3, tail=5, tail_length=0.9,
-                  tail_deg=-25.0, jaw=True, walk_pattern="wave", run_pattern="gallop"),
-    CharacterSpec("Pony", "quadrupeds", "quadruped", 120.0, facing_deg=-135.0, feet="ungulate",
-                  spine=3, neck=3, neck_deg=35.0, body_length=1.1, tail=4, tail_length=0.6,
-                  tail_deg=-50.0, cadence=0.8, walk_pattern="wave", run_pattern="gallop",
-                  position_channels=True),
-    CharacterSpec("Gecko", "quadrupeds", "quadruped", 7.0, facing_deg=30.0, feet="sprawled",
-                  spine=3, neck=1, neck_deg=70.0, body_length=4.0, tail=10, tail_length=6.0,
-                  tail_deg=-2.0, toes=2, jaw=True, cadence=1.4, sway_gain=2.5),
-    CharacterSpec("Beetle", "millipeds", "arthropod", 8.0, facing_deg=-90.0, legs=6,
-                  body_length=4.0, antennae=2, abdomen=1, cadence=2.0),
-    CharacterSpec("Stickbug", "millipeds", "arthropod", 6.0, facing_deg=60.0, legs=6,
-                  body_length=8.0, reach=1.6, antennae=3, abdomen=3, cadence=1.6),
-    CharacterSpec("Tarantula", "millipeds", "arthropod", 10.0, facing_deg=180.0, legs=8,
-                  body_length=3.0, reach=1.4, arms="palps", abdomen=2, cadence=1.8),
-    CharacterSpec("Deathstalker", "millipeds", "arthropod", 9.0, facing_deg=90.0, legs=8,
-                  body_length=3.5, reach=1.1, arms="claws", abdomen=1, tail=6, tail_length=1.5,
-                  cadence=1.7),
+    CharacterSpec(
+        "Velociraptor",
+        "bipeds",
+        "biped",
+        90.0,
+        facing_deg=90.0,
+        feet="digitigrade",
+        spine=3,
+        neck=3,
+        neck_deg=40.0,
+        torso_deg=80.0,
+        body_length=1.1,
+        tail=8,
+        tail_length=1.6,
+        toes=2,
+        arms="small",
+        jaw=True,
+        sway_gain=1.2,
+    ),
+    CharacterSpec(
+        "Goblin",
+        "bipeds",
+        "biped",
+        95.0,
+        facing_deg=-90.0,
+        spine=3,
+        neck=1,
+        neck_deg=5.0,
+        arms="human",
+        root="Hips",
+        position_channels=True,
+    ),
+    CharacterSpec(
+        "Chick",
+        "bipeds",
+        "biped",
+        15.0,
+        facing_deg=180.0,
+        feet="tiny",
+        spine=1,
+        neck=0,
+        torso_deg=50.0,
+        body_length=0.8,
+        cadence=1.6,
+    ),
+    CharacterSpec(
+        "Wolf",
+        "quadrupeds",
+        "quadruped",
+        60.0,
+        facing_deg=0.0,
+        feet="digitigrade",
+        spine=3,
+        neck=2,
+        neck_deg=55.0,
+        body_length=1.3,
+        tail=5,
+        tail_length=0.9,
+        tail_deg=-25.0,
+        jaw=True,
+        walk_pattern="wave",
+        run_pattern="gallop",
+    ),
+    CharacterSpec(
+        "Pony",
+        "quadrupeds",
+        "quadruped",
+        120.0,
+        facing_deg=-135.0,
+        feet="ungulate",
+        spine=3,
+        neck=3,
+        neck_deg=35.0,
+        body_length=1.1,
+        tail=4,
+        tail_length=0.6,
+        tail_deg=-50.0,
+        cadence=0.8,
+        walk_pattern="wave",
+        run_pattern="gallop",
+        position_channels=True,
+    ),
+    CharacterSpec(
+        "Gecko",
+        "quadrupeds",
+        "quadruped",
+        7.0,
+        facing_deg=30.0,
+        feet="sprawled",
+        spine=3,
+        neck=1,
+        neck_deg=70.0,
+        body_length=4.0,
+        tail=10,
+        tail_length=6.0,
+        tail_deg=-2.0,
+        toes=2,
+        jaw=True,
+        cadence=1.4,
+        sway_gain=2.5,
+    ),
+    CharacterSpec(
+        "Beetle",
+        "millipeds",
+        "arthropod",
+        8.0,
+        facing_deg=-90.0,
+        legs=6,
+        body_length=4.0,
+        antennae=2,
+        abdomen=1,
+        cadence=2.0,
+    ),
+    CharacterSpec(
+        "Stickbug",
+        "millipeds",
+        "arthropod",
+        6.0,
+        facing_deg=60.0,
+        legs=6,
+        body_length=8.0,
+        reach=1.6,
+        antennae=3,
+        abdomen=3,
+        cadence=1.6,
+    ),
+    CharacterSpec(
+        "Tarantula",
+        "millipeds",
+        "arthropod",
+        10.0,
+        facing_deg=180.0,
+        legs=8,
+        body_length=3.0,
+        reach=1.4,
+        arms="palps",
+        abdomen=2,
+        cadence=1.8,
+    ),
+    CharacterSpec(
+        "Deathstalker",
+        "millipeds",
+        "arthropod",
+        9.0,
+        facing_deg=90.0,
+        legs=8,
+        body_length=3.5,
+        reach=1.1,
+        arms="claws",
+        abdomen=1,
+        tail=6,
+        tail_length=1.5,
+        cadence=1.7,
+    ),
     CharacterSpec("Viper", "snakes", "snake", 150.0, facing_deg=-45.0, spine=5, tail=8),
-    CharacterSpec("Boa", "snakes", "snake", 400.0, facing_deg=120.0, spine=12, tail=18,
-                  root="Hips", cadence=0.7),
-    CharacterSpec("Raven", "flying", "biped", 25.0, facing_deg=-90.0, feet="digitigrade",
-                  spine=2, neck=2, neck_deg=20.0, torso_deg=45.0, body_length=0.9, tail=2,
-                  tail_length=0.8, tail_deg=10.0, toes=2, wings=4, wing_span=2.4, jaw=True,
-                  redundant_root=True, cadence=1.5, wingbeat=4.0),
-    CharacterSpec("Wyvern", "flying", "biped", 150.0, facing_deg=0.0, feet="digitigrade",
-                  spine=3, neck=5, neck_deg=45.0, torso_deg=75.0, body_length=1.2, tail=10,
-                  tail_length=2.0, toes=3, wings=3, wing_span=1.8, wing_fingers=2, jaw=True,
-                  cadence=0.6, wingbeat=1.2),
+    CharacterSpec(
+        "Boa",
+        "snakes",
+        "snake",
+        400.0,
+        facing_deg=120.0,
+        spine=12,
+        tail=18,
+        root="Hips",
+        cadence=0.7,
+    ),
+    CharacterSpec(
+        "Raven",
+        "flying",
+        "biped",
+        25.0,
+        facing_deg=-90.0,
+        feet="digitigrade",
+        spine=2,
+        neck=2,
+        neck_deg=20.0,
+        torso_deg=45.0,
+        body_length=0.9,
+        tail=2,
+        tail_length=0.8,
+        tail_deg=10.0,
+        toes=2,
+        wings=4,
+        wing_span=2.4,
+        jaw=True,
+        redundant_root=True,
+        cadence=1.5,
+        wingbeat=4.0,
+    ),
+    CharacterSpec(
+        "Wyvern",
+        "flying",
+        "biped",
+        150.0,
+        facing_deg=0.0,
+        feet="digitigrade",
+        spine=3,
+        neck=5,
+        neck_deg=45.0,
+        torso_deg=75.0,
+        body_length=1.2,
+        tail=10,
+        tail_length=2.0,
+        toes=3,
+        wings=3,
+        wing_span=1.8,
+        wing_fingers=2,
+        jaw=True,
+        cadence=0.6,
+        wingbeat=1.2,
+    ),
 )
 
 VERSION = 2  # 2: local rotations without 180° twist flips (continuous_branches)
 OVERLAP = 30
-CLIP_LENGTHS = {"Walk": (120, 300), "Run": (80, 220), "Idle": (150, 320), "Attack": (60, 150),
-                "Turn": (140, 300)}
+CLIP_LENGTHS = {
+    "Walk": (120, 300),
+    "Run": (80, 220),
+    "Idle": (150, 320),
+    "Attack": (60, 150),
+    "Turn": (140, 300),
+}
 RETARGETS = (  # (source character, target character, motion)
-    ("Velociraptor", "Wyvern", "Walk"), ("Goblin", "Velociraptor", "Run"),
-    ("Wolf", "Pony", "Walk"), ("Wolf", "Gecko", "Turn"), ("Beetle", "Tarantula", "Walk"),
-    ("Tarantula", "Deathstalker", "Attack"), ("Viper", "Boa", "Walk"), ("Chick", "Raven", "Idle"),
-    ("Goblin", "Wolf", "Walk"), ("Pony", "Beetle", "Run"),  # across body plans
+    ("Velociraptor", "Wyvern", "Walk"),
+    ("Goblin", "Velociraptor", "Run"),
+    ("Wolf", "Pony", "Walk"),
+    ("Wolf", "Gecko", "Turn"),
+    ("Beetle", "Tarantula", "Walk"),
+    ("Tarantula", "Deathstalker", "Attack"),
+    ("Viper", "Boa", "Walk"),
+    ("Chick", "Raven", "Idle"),
+    ("Goblin", "Wolf", "Walk"),
+    ("Pony", "Beetle", "Run"),  # across body plans
 )
 BLENDS = (  # (character, ref motion, tgt motion)
-    ("Goblin", "Idle", "Walk"), ("Wolf", "Walk", "Run"), ("Velociraptor", "Walk", "Run"),
-    ("Beetle", "Walk", "Turn"), ("Boa", "Idle", "Walk"), ("Raven", "Walk", "Idle"),
-    ("Deathstalker", "Walk", "Attack"), ("Pony", "Run", "Walk"),
+    ("Goblin", "Idle", "Walk"),
+    ("Wolf", "Walk", "Run"),
+    ("Velociraptor", "Walk", "Run"),
+    ("Beetle", "Walk", "Turn"),
+    ("Boa", "Idle", "Walk"),
+    ("Raven", "Walk", "Idle"),
+    ("Deathstalker", "Walk", "Attack"),
+    ("Pony", "Run", "Walk"),
 )
 
 
@@ -117,27 +317,43 @@ def _gait(gait: GaitParams | str) -> GaitParams:
     return DEFAULT_GAITS[gait] if isinstance(gait, str) else gait
 
 
-def render(character: CharacterSpec | str, gait: GaitParams | str, n_frames: int, *,
-           frame_time: float = FRAME_TIME) -> Motion:
+def render(
+    character: CharacterSpec | str,
+    gait: GaitParams | str,
+    n_frames: int,
+    *,
+    frame_time: float = FRAME_TIME,
+) -> Motion:
     """Render one parameter set on one character (names pick the defaults): the same ``gait``
     on two characters is the retargeting ground truth of one onto the other."""
     rig = _rig(_spec(character))
-    return render_tracks(rig, make_tracks(rig, _gait(gait), n_frames, 1.0 / frame_time),
-                         frame_time)
+    return render_tracks(rig, make_tracks(rig, _gait(gait), n_frames, 1.0 / frame_time), frame_time)
 
 
-def render_blend(character: CharacterSpec | str, ref: GaitParams | str, tgt: GaitParams | str,
-                 n_ref: int, n_tgt: int, overlap: int = OVERLAP, *,
-                 frame_time: float = FRAME_TIME) -> Motion:
+def render_blend(
+    character: CharacterSpec | str,
+    ref: GaitParams | str,
+    tgt: GaitParams | str,
+    n_ref: int,
+    n_tgt: int,
+    overlap: int = OVERLAP,
+    *,
+    frame_time: float = FRAME_TIME,
+) -> Motion:
     """The blending ground truth of ``ref`` into ``tgt``: ``n_ref + n_tgt - overlap`` frames,
     ``ref`` up to frame ``n_ref - overlap``, its parameters eased into ``tgt``'s over
     ``[n_ref - overlap, n_ref)`` with the cycle phase kept continuous, ``tgt`` after."""
     if not 0 < overlap <= min(n_ref, n_tgt):
-        raise ValueError(f"overlap {overlap} must be in 1..min(n_ref, n_tgt) = "
-                         f"{min(n_ref, n_tgt)}")
+        raise ValueError(f"overlap {overlap} must be in 1..min(n_ref, n_tgt) = {min(n_ref, n_tgt)}")
     rig = _rig(_spec(character))
-    tracks = make_tracks(rig, _gait(ref), n_ref + n_tgt - overlap, 1.0 / frame_time,
-                         tgt=_gait(tgt), window=(n_ref - overlap, n_ref))
+    tracks = make_tracks(
+        rig,
+        _gait(ref),
+        n_ref + n_tgt - overlap,
+        1.0 / frame_time,
+        tgt=_gait(tgt),
+        window=(n_ref - overlap, n_ref),
+    )
     return render_tracks(rig, tracks, frame_time)
 
 
@@ -146,8 +362,13 @@ def zoo_characters(seed: int = 0) -> list[CharacterSpec]:
     out = []
     for i, spec in enumerate(DEFAULT_CHARACTERS):
         rng = np.random.default_rng([seed, i])
-        out.append(dataclasses.replace(spec, cadence=spec.cadence * rng.uniform(0.93, 1.07),
-                                       sway_gain=spec.sway_gain * rng.uniform(0.85, 1.15)))
+        out.append(
+            dataclasses.replace(
+                spec,
+                cadence=spec.cadence * rng.uniform(0.93, 1.07),
+                sway_gain=spec.sway_gain * rng.uniform(0.85, 1.15),
+            )
+        )
     return out
 
 
@@ -167,38 +388,77 @@ def generate_zoo(out_dir: str | os.PathLike, seed: int = 0, frames_scale: float 
         for mi, motion in enumerate(MOTIONS):
             rng = np.random.default_rng([seed, ci, mi])
             gait = jitter(DEFAULT_GAITS[motion], rng)
-            n = max(2, round(int(rng.integers(*CLIP_LENGTHS[motion], endpoint=True))
-                             * frames_scale))
+            n = max(
+                2, round(int(rng.integers(*CLIP_LENGTHS[motion], endpoint=True)) * frames_scale)
+            )
             path = f"{spec.name}/__{motion}.bvh"
             save_bvh(render(spec, gait, n), out / path)
             takes[spec.name, motion] = (gait, n)
             files.append(path)
-            clips.append({"path": path, "character": spec.name, "motion": motion, "frames": n,
-                          "gait": gait.to_dict()})
-        characters.append({"name": spec.name, "group": spec.group, "plan": spec.plan,
-                           "joints": len(rig.names), "face_joints": list(rig.face_joints),
-                           "files": files, "spec": dataclasses.asdict(spec)})
+            clips.append(
+                {
+                    "path": path,
+                    "character": spec.name,
+                    "motion": motion,
+                    "frames": n,
+                    "gait": gait.to_dict(),
+                }
+            )
+        characters.append(
+            {
+                "name": spec.name,
+                "group": spec.group,
+                "plan": spec.plan,
+                "joints": len(rig.names),
+                "face_joints": list(rig.face_joints),
+                "files": files,
+                "spec": dataclasses.asdict(spec),
+            }
+        )
     by_name = {s.name: s for s in specs}
     entries = [_retarget(out, by_name, takes, *r) for r in RETARGETS]
     entries += [_blend(out, by_name[c], takes, c, a, b) for c, a, b in BLENDS]
-    index = {"generator": __name__, "version": VERSION, "seed": seed,
-             "frames_scale": frames_scale, "frame_time": FRAME_TIME, "entries": entries}
+    index = {
+        "generator": __name__,
+        "version": VERSION,
+        "seed": seed,
+        "frames_scale": frames_scale,
+        "frame_time": FRAME_TIME,
+        "entries": entries,
+    }
     _write_tables(out, specs)
     _write_json(out / "ground_truth" / "index.json", index)
-    _write_json(out / "zoo.json", {
-        "generator": __name__, "version": VERSION, "seed": seed, "frames_scale": frames_scale,
-        "frame_time": FRAME_TIME, "characters": characters, "clips": clips,
-        "ground_truth": "ground_truth/index.json"})
+    _write_json(
+        out / "zoo.json",
+        {
+            "generator": __name__,
+            "version": VERSION,
+            "seed": seed,
+            "frames_scale": frames_scale,
+            "frame_time": FRAME_TIME,
+            "characters": characters,
+            "clips": clips,
+            "ground_truth": "ground_truth/index.json",
+        },
+    )
     return index
 
 
-def _retarget(out: Path, specs: dict[str, CharacterSpec], takes, src: str, tgt: str,
-              motion: str) -> dict:
+def _retarget(
+    out: Path, specs: dict[str, CharacterSpec], takes, src: str, tgt: str, motion: str
+) -> dict:
     gait, n = takes[src, motion]
     gt = f"ground_truth/retarget/{src}__to__{tgt}__{motion}.bvh"
     save_bvh(render(specs[tgt], gait, n), out / gt)
-    return {"kind": "retarget", "src_character": src, "src_clip": f"{src}/__{motion}.bvh",
-            "tgt_character": tgt, "motion": motion, "frames": n, "gt": gt}
+    return {
+        "kind": "retarget",
+        "src_character": src,
+        "src_clip": f"{src}/__{motion}.bvh",
+        "tgt_character": tgt,
+        "motion": motion,
+        "frames": n,
+        "gt": gt,
+    }
 
 
 def _blend(out: Path, spec: CharacterSpec, takes, name: str, ref: str, tgt: str) -> dict:
@@ -207,11 +467,24 @@ def _blend(out: Path, spec: CharacterSpec, takes, name: str, ref: str, tgt: str)
     gt = f"ground_truth/blend/{name}__{ref}__to__{tgt}.bvh"
     save_bvh(render_blend(spec, g_ref, g_tgt, n_ref, n_tgt, overlap), out / gt)
     total = n_ref + n_tgt - overlap
-    zones = {"ref_s": 0, "ref_e": n_ref, "tgt_s": n_ref - overlap, "tgt_e": total,
-             "overlap_s": n_ref - overlap, "overlap_e": n_ref}
-    return {"kind": "blend", "character": name, "ref_clip": f"{name}/__{ref}.bvh",
-            "tgt_clip": f"{name}/__{tgt}.bvh", "overlap": overlap, "frames": total, "gt": gt,
-            "zones": zones}
+    zones = {
+        "ref_s": 0,
+        "ref_e": n_ref,
+        "tgt_s": n_ref - overlap,
+        "tgt_e": total,
+        "overlap_s": n_ref - overlap,
+        "overlap_e": n_ref,
+    }
+    return {
+        "kind": "blend",
+        "character": name,
+        "ref_clip": f"{name}/__{ref}.bvh",
+        "tgt_clip": f"{name}/__{tgt}.bvh",
+        "overlap": overlap,
+        "frames": total,
+        "gt": gt,
+        "zones": zones,
+    }
 
 
 def _write_tables(out: Path, specs: list[CharacterSpec]) -> None:
@@ -228,20 +501,25 @@ def _write_json(path: Path, obj: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: generate the zoo into a folder and print a one-line summary."""
-    parser = argparse.ArgumentParser(prog="python -m nmb_lightning.motion.synthetic",
-                                     description="Write the procedural creature zoo.")
+    parser = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.motion.synthetic",
+        description="Write the procedural creature zoo.",
+    )
     parser.add_argument("out_dir", help="folder to write (created if needed)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--frames-scale", type=float, default=1.0,
-                        help="multiply every clip length (default 1)")
+    parser.add_argument(
+        "--frames-scale", type=float, default=1.0, help="multiply every clip length (default 1)"
+    )
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     index = generate_zoo(args.out_dir, seed=args.seed, frames_scale=args.frames_scale)
     zoo = json.loads((Path(args.out_dir) / "zoo.json").read_text("utf-8"))
     frames = sum(c["frames"] for c in zoo["clips"])
-    print(f"zoo seed {args.seed}: {len(zoo['characters'])} characters, {len(zoo['clips'])} clips "
-          f"({frames} frames), {len(index['entries'])} ground-truth clips in "
-          f"{time.perf_counter() - t0:.1f} s -> {args.out_dir}")
+    print(
+        f"zoo seed {args.seed}: {len(zoo['characters'])} characters, {len(zoo['clips'])} clips "
+        f"({frames} frames), {len(index['entries'])} ground-truth clips in "
+        f"{time.perf_counter() - t0:.1f} s -> {args.out_dir}"
+    )
     return 0
 
 

@@ -45,19 +45,42 @@ class GaitParams:
 
 
 CONSTANT_FIELDS = ("pattern", "phase", "heading", "origin")
-TRACK_FIELDS = tuple(f.name for f in dataclasses.fields(GaitParams)
-                     if f.name not in CONSTANT_FIELDS)
+TRACK_FIELDS = tuple(
+    f.name for f in dataclasses.fields(GaitParams) if f.name not in CONSTANT_FIELDS
+)
 
 DEFAULT_GAITS: dict[str, GaitParams] = {
     "Walk": GaitParams(),
-    "Run": GaitParams(frequency=1.5, duty=0.38, stride=0.75, lift=0.2, bob=0.04, crouch=0.03,
-                      lean=8.0, sway=8.0, arm_swing=35.0, look=2.0, pattern="run"),
-    "Idle": GaitParams(frequency=0.3, stride=0.0, lift=0.0, bob=0.012, sway=3.0, arm_swing=4.0,
-                       look=25.0, flap=0.5),
-    "Attack": GaitParams(frequency=0.7, stride=0.0, lift=0.0, bob=0.01, crouch=0.04, sway=4.0,
-                         arm_swing=0.0, strike=1.0, flap=1.0),
-    "Turn": GaitParams(frequency=0.85, duty=0.64, stride=0.4, curvature=0.5, arm_swing=12.0,
-                       look=8.0),
+    "Run": GaitParams(
+        frequency=1.5,
+        duty=0.38,
+        stride=0.75,
+        lift=0.2,
+        bob=0.04,
+        crouch=0.03,
+        lean=8.0,
+        sway=8.0,
+        arm_swing=35.0,
+        look=2.0,
+        pattern="run",
+    ),
+    "Idle": GaitParams(
+        frequency=0.3, stride=0.0, lift=0.0, bob=0.012, sway=3.0, arm_swing=4.0, look=25.0, flap=0.5
+    ),
+    "Attack": GaitParams(
+        frequency=0.7,
+        stride=0.0,
+        lift=0.0,
+        bob=0.01,
+        crouch=0.04,
+        sway=4.0,
+        arm_swing=0.0,
+        strike=1.0,
+        flap=1.0,
+    ),
+    "Turn": GaitParams(
+        frequency=0.85, duty=0.64, stride=0.4, curvature=0.5, arm_swing=12.0, look=8.0
+    ),
 }
 MOTIONS = tuple(DEFAULT_GAITS)
 
@@ -130,8 +153,14 @@ def smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3.0 - 2.0 * x)
 
 
-def make_tracks(rig: Rig, ref: GaitParams, n_frames: int, fps: float,
-                tgt: GaitParams | None = None, window: tuple[int, int] | None = None) -> Tracks:
+def make_tracks(
+    rig: Rig,
+    ref: GaitParams,
+    n_frames: int,
+    fps: float,
+    tgt: GaitParams | None = None,
+    window: tuple[int, int] | None = None,
+) -> Tracks:
     """Tracks of ``ref``, or eased from ``ref`` to ``tgt`` over frames ``window = [s, e)``."""
     tgt = tgt or ref
     f_min = min(ref.frequency, tgt.frequency) * rig.spec.cadence
@@ -141,8 +170,10 @@ def make_tracks(rig: Rig, ref: GaitParams, n_frames: int, fps: float,
     frames = np.arange(-pad, n_frames + pad, dtype=np.float64)
     s, e = window or (n_frames + pad, n_frames + pad + 1)
     alpha = smoothstep((frames - s) / max(e - s, 1))
-    values = {name: getattr(ref, name) + alpha * (getattr(tgt, name) - getattr(ref, name))
-              for name in TRACK_FIELDS}
+    values = {
+        name: getattr(ref, name) + alpha * (getattr(tgt, name) - getattr(ref, name))
+        for name in TRACK_FIELDS
+    }
     o_ref, o_tgt = _pattern_offsets(rig, ref), _pattern_offsets(rig, tgt)
     delta = (o_tgt - o_ref + 0.5) % 1.0 - 0.5  # the short way round the cycle
     offsets = o_ref[None] + alpha[:, None] * delta[None]

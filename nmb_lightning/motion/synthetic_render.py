@@ -25,12 +25,30 @@ SNAKE_UNDULATION = 4.5  # snake wave amplitude per degree of sway
 SNAKE_WALK_STRIDE = 0.5  # the stride at which a snake's wave does not slip
 _STYLE = {  # per degree of sway: pelvis yaw, roll, side shift, spine counter-turn and wave;
     # lean: share of the body pitch (long bodies would pitch their front into the ground)
-    "biped": {"hip_yaw": 0.6, "roll": 0.4, "shift": 0.004, "counter": 0.5, "wave": 0.0,
-              "lean": 1.0},
-    "quadruped": {"hip_yaw": 0.3, "roll": 0.2, "shift": 0.0, "counter": 0.0, "wave": 0.25,
-                  "lean": 0.3},
-    "arthropod": {"hip_yaw": 0.2, "roll": 0.1, "shift": 0.0, "counter": 0.0, "wave": 0.0,
-                  "lean": 0.0},
+    "biped": {
+        "hip_yaw": 0.6,
+        "roll": 0.4,
+        "shift": 0.004,
+        "counter": 0.5,
+        "wave": 0.0,
+        "lean": 1.0,
+    },
+    "quadruped": {
+        "hip_yaw": 0.3,
+        "roll": 0.2,
+        "shift": 0.0,
+        "counter": 0.0,
+        "wave": 0.25,
+        "lean": 0.3,
+    },
+    "arthropod": {
+        "hip_yaw": 0.2,
+        "roll": 0.1,
+        "shift": 0.0,
+        "counter": 0.0,
+        "wave": 0.0,
+        "lean": 0.0,
+    },
 }
 _FOLD = (70.0, -140.0, 120.0)  # wing folding yaw per wing joint (deg, left side)
 _ARMS = {  # carry-down (deg), swing share, strike raise (deg), elbow axis, gain, mirrored
@@ -46,16 +64,16 @@ def render_tracks(rig: Rig, tracks: Tracks, frame_time: float = FRAME_TIME) -> M
     freq = tracks["frequency"] * rig.spec.cadence
     phi = tracks.start.phase + integrate(freq, pad, frame_time)
     speed = speeds(rig, tracks)
-    psi = np.deg2rad(tracks.start.heading) + integrate(speed * tracks["curvature"] / rig.span,
-                                                       pad, frame_time)
+    psi = np.deg2rad(tracks.start.heading) + integrate(
+        speed * tracks["curvature"] / rig.span, pad, frame_time
+    )
     pose = _snake_pose if rig.spec.plan == "snake" else _legged_pose
     local, root = pose(rig, tracks, phi, psi, speed, frame_time)
-    local = continuous_branches(local[pad:pad + n], rig.parents, rig.offsets)
-    return to_motion(rig, local, root[pad:pad + n], frame_time)
+    local = continuous_branches(local[pad : pad + n], rig.parents, rig.offsets)
+    return to_motion(rig, local, root[pad : pad + n], frame_time)
 
 
-def continuous_branches(local: np.ndarray, parents: np.ndarray, offsets: np.ndarray
-                        ) -> np.ndarray:
+def continuous_branches(local: np.ndarray, parents: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """Local rotations (F, J, 3, 3) without 180° twist flips, the same joint positions.
 
     A joint whose children all lie along one bone direction u can turn by π about u without
@@ -74,8 +92,11 @@ def continuous_branches(local: np.ndarray, parents: np.ndarray, offsets: np.ndar
             depth[j], p = depth[j] + 1, parents[p]
     for j in np.argsort(depth, kind="stable"):  # a parent's flip reaches its children first
         kids = children[j]
-        dirs = [offsets[c] / np.linalg.norm(offsets[c]) for c in kids
-                if np.linalg.norm(offsets[c]) > 1e-9]
+        dirs = [
+            offsets[c] / np.linalg.norm(offsets[c])
+            for c in kids
+            if np.linalg.norm(offsets[c]) > 1e-9
+        ]
         if not dirs or len(dirs) < len(kids):
             continue
         u = dirs[0]
@@ -108,8 +129,15 @@ def to_motion(rig: Rig, local: np.ndarray, root: np.ndarray, frame_time: float) 
     offsets = rig.offsets @ y0.T
     translations = np.repeat(offsets[None], len(root), axis=0)
     translations[:, 0] = root @ y0.T
-    return Motion(list(rig.names), rig.parents, offsets, list(rig.channels), y0 @ local @ y0.T,
-                  translations, frame_time)
+    return Motion(
+        list(rig.names),
+        rig.parents,
+        offsets,
+        list(rig.channels),
+        y0 @ local @ y0.T,
+        translations,
+        frame_time,
+    )
 
 
 def speeds(rig: Rig, tr: Tracks) -> np.ndarray:
@@ -125,7 +153,7 @@ def integrate(rate: np.ndarray, start: int, dt: float) -> np.ndarray:
     """Running integral of a per-frame rate, zero at index ``start``, computed outwards from it
     so that a frame's value never depends on rates beyond it (blends reproduce their ref)."""
     out = np.zeros_like(rate)
-    out[start + 1:] = np.cumsum(rate[start:-1]) * dt
+    out[start + 1 :] = np.cumsum(rate[start:-1]) * dt
     out[:start] = -np.cumsum(rate[:start][::-1])[::-1] * dt
     return out
 
@@ -155,16 +183,20 @@ def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray,
     sway = tr["sway"] * rig.spec.sway_gain
     lunge = 0.15 * length * tr["strike"] * _strike_wave(phi)
     heading = yaw_matrix(psi)
-    shove = np.stack([style["shift"] * sway * length * np.sin(theta), np.zeros(n_ext), lunge],
-                     axis=-1)
+    shove = np.stack(
+        [style["shift"] * sway * length * np.sin(theta), np.zeros(n_ext), lunge], axis=-1
+    )
     root = base + np.einsum("fab,fb->fa", heading, shove)
     drop = tr["crouch"] + tr["bob"] * (0.5 - 0.5 * np.cos(2.0 * theta))
     root[:, 1] = rig.offsets[0, 1] - length * drop - _reach_drop(rig, tr)
 
     local = np.empty((n_ext, len(rig.names), 3, 3))
     local[:] = np.eye(3)
-    pelvis = _ypr(style["hip_yaw"] * sway * np.sin(theta), _body_pitch(rig, tr, phi),
-                  style["roll"] * sway * np.sin(theta))
+    pelvis = _ypr(
+        style["hip_yaw"] * sway * np.sin(theta),
+        _body_pitch(rig, tr, phi),
+        style["roll"] * sway * np.sin(theta),
+    )
     if rig.pelvis == 0:
         local[:, 0] = heading @ pelvis
     else:
@@ -195,8 +227,9 @@ def _reach_drop(rig: Rig, tr: Tracks) -> np.ndarray:
     half_turn = np.abs(np.sin(0.5 * sweep * tr["curvature"] / rig.span))
     need = np.zeros_like(sweep)
     for leg in rig.legs:
-        reach = REACH * (np.linalg.norm(rig.offsets[leg.lower])
-                         + np.linalg.norm(rig.offsets[leg.distal]))
+        reach = REACH * (
+            np.linalg.norm(rig.offsets[leg.lower]) + np.linalg.norm(rig.offsets[leg.distal])
+        )
         dx, dy, dz = np.abs(rig.rest[leg.upper] - rig.rest[leg.distal])
         swerve = half_turn * np.linalg.norm((rig.rest[leg.contact] - rig.rest[0])[[0, 2]])
         room = np.sqrt(np.maximum(reach**2 - (dx + swerve) ** 2 - (dz + sweep) ** 2, 0.0))
@@ -213,17 +246,22 @@ def _secondary(rig: Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) ->
 
     spine = roles.get("spine", ())
     for k, j in enumerate(spine):
-        yaw = (style["wave"] * sway * np.sin(theta - 0.8 * k)
-               - style["counter"] * sway * np.sin(theta) / len(spine)
-               + 12.0 * strike * np.sin(theta) / len(spine))
+        yaw = (
+            style["wave"] * sway * np.sin(theta - 0.8 * k)
+            - style["counter"] * sway * np.sin(theta) / len(spine)
+            + 12.0 * strike * np.sin(theta) / len(spine)
+        )
         local[:, j] = _ypr(yaw, 0.15 * sway * np.sin(2.0 * theta) / len(spine), 0.0)
 
     neck = roles.get("neck", ()) or roles.get("head", ())
     pitch_body = _body_pitch(rig, tr, phi)
     for j in neck:
         yaw = look * np.sin(np.pi * phi + 1.3) + 0.3 * sway * np.sin(theta)
-        pitch = (-0.8 * pitch_body + 0.25 * look * np.sin(0.7 * np.pi * phi)
-                 + 20.0 * strike * _strike_wave(phi))
+        pitch = (
+            -0.8 * pitch_body
+            + 0.25 * look * np.sin(0.7 * np.pi * phi)
+            + 20.0 * strike * _strike_wave(phi)
+        )
         local[:, j] = _ypr(yaw / len(neck), pitch / len(neck), 0.0)
     for j in roles.get("jaw", ())[:1]:
         local[:, j] = _ypr(0.0, 30.0 * strike * _strike_wave(phi) + 2.0 * (1 + np.sin(theta)), 0.0)
@@ -252,17 +290,16 @@ def _limbs(rig: Rig, tr: Tracks, phi, local: np.ndarray) -> None:
         for upper, lower in zip(rig.roles["arm_upper"], rig.roles["arm_lower"], strict=True):
             s = rig.side[upper]
             hit = strike * _strike_wave(phi + (0.5 if s < 0 else 0.0))
-            local[:, upper] = (
-                axis_rotation("X", np.deg2rad(s * swing * np.cos(theta) - raise_deg * hit))
-                @ axis_rotation("Z", np.deg2rad(-s * carry)))
+            local[:, upper] = axis_rotation(
+                "X", np.deg2rad(s * swing * np.cos(theta) - raise_deg * hit)
+            ) @ axis_rotation("Z", np.deg2rad(-s * carry))
             bend = 20.0 + 0.3 * swing * (1.0 + np.sin(theta)) + 50.0 * hit
             local[:, lower] = axis_rotation(axis, np.deg2rad(bend * gain * (s if mirrored else 1)))
     for j in rig.roles.get("pincer", ()):
         snap = 8.0 + 25.0 * strike * (0.5 - 0.5 * np.cos(4.0 * theta))
         local[:, j] = axis_rotation("Y", np.deg2rad(rig.side[j] * snap))
     for k, j in enumerate(rig.roles.get("antenna", ())):
-        local[:, j] = _ypr(12.0 * np.sin(2.0 * theta + k), 8.0 * np.sin(1.3 * theta + 0.5 * k),
-                           0.0)
+        local[:, j] = _ypr(12.0 * np.sin(2.0 * theta + k), 8.0 * np.sin(1.3 * theta + 0.5 * k), 0.0)
     for j in rig.roles.get("palp", ()):
         local[:, j] = _ypr(0.0, -40.0 * strike * _strike_wave(phi) - 6.0 * np.sin(theta), 0.0)
     for k, j in enumerate(rig.roles.get("abdomen", ())):
@@ -286,8 +323,9 @@ def _wings(rig: Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
         local[:, j] = _ypr(-30.0 * rig.side[j] * fold, 0.0, 0.0)
 
 
-def _solve_leg(rig: Rig, leg: Leg, tr: Tracks, phi_leg, base, psi, g_rot, g_pos,
-               local: np.ndarray) -> None:
+def _solve_leg(
+    rig: Rig, leg: Leg, tr: Tracks, phi_leg, base, psi, g_rot, g_pos, local: np.ndarray
+) -> None:
     """Plant the foot, then solve thigh and shin analytically; the foot stays rigid.
 
     A planted foot that the body has left behind out of reach lifts off early (its next landing
@@ -383,10 +421,12 @@ def _two_bone(hip, target, l1: float, l2: float, pole):
 def _aim(u, pole, u0, pole0) -> np.ndarray:
     """Rotation (F, 3, 3) taking rest bone ``u0`` (with its bend plane towards ``pole0``) onto
     bone ``u`` bending towards ``pole``."""
+
     def frame(a, p):
         a = _unit(a)
         w = _unit(p - np.sum(p * a, axis=-1, keepdims=True) * a)
         return np.stack([a, w, np.cross(a, w)], axis=-1)
+
     return frame(u, pole) @ np.swapaxes(frame(np.asarray(u0), np.asarray(pole0)), -1, -2)
 
 

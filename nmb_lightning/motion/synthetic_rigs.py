@@ -107,8 +107,9 @@ class _Tree:
     side: dict[str, float] = field(default_factory=dict)
     legs: list[dict] = field(default_factory=list)
 
-    def add(self, name: str, parent: str | None, offset, role: str | None = None,
-            side: float = 0.0) -> str:
+    def add(
+        self, name: str, parent: str | None, offset, role: str | None = None, side: float = 0.0
+    ) -> str:
         if name in self.parent:
             raise ValueError(f"duplicate joint {name!r}")
         self.parent[name] = parent
@@ -118,8 +119,9 @@ class _Tree:
             self.roles[role].append(name)
         return name
 
-    def chain(self, parent: str, names: list[str], offsets, role: str | None = None,
-              side: float = 0.0) -> str:
+    def chain(
+        self, parent: str, names: list[str], offsets, role: str | None = None, side: float = 0.0
+    ) -> str:
         for name, off in zip(names, offsets, strict=True):
             parent = self.add(name, parent, off, role, side)
         return parent
@@ -133,8 +135,11 @@ def _direction(elevation_deg: float, from_vertical: bool = False) -> np.ndarray:
     """Unit vector in the sagittal plane: forward tilted up by ``elevation_deg`` (or tilted
     forward from vertical when ``from_vertical``)."""
     a = np.deg2rad(elevation_deg)
-    return np.array([0.0, np.cos(a), np.sin(a)]) if from_vertical else (
-        np.array([0.0, np.sin(a), np.cos(a)]))
+    return (
+        np.array([0.0, np.cos(a), np.sin(a)])
+        if from_vertical
+        else (np.array([0.0, np.sin(a), np.cos(a)]))
+    )
 
 
 def _yaw_vec(v, deg: float) -> np.ndarray:
@@ -144,8 +149,7 @@ def _yaw_vec(v, deg: float) -> np.ndarray:
 
 
 # --- body parts ---------------------------------------------------------------------------------
-def _spine(t: _Tree, parent: str, spec: CharacterSpec, direction: np.ndarray,
-           length: float) -> str:
+def _spine(t: _Tree, parent: str, spec: CharacterSpec, direction: np.ndarray, length: float) -> str:
     names = [f"Bip01_Spine{k or ''}" for k in range(spec.spine)]
     return t.chain(parent, names, [direction * length / spec.spine] * spec.spine, "spine")
 
@@ -155,13 +159,17 @@ def _neck_head(t: _Tree, chest: str, spec: CharacterSpec, h: float, base: np.nda
     d = _direction(spec.neck_deg, from_vertical=True)
     seg = 0.22 * h / max(spec.neck, 1)
     names = [f"Bip01_Neck{k or ''}" for k in range(spec.neck)]
-    top = t.chain(chest, names, ([base] + [d * seg] * spec.neck)[:spec.neck], "neck")
+    top = t.chain(chest, names, ([base] + [d * seg] * spec.neck)[: spec.neck], "neck")
     head = t.add("Bip01_Head", top, d * seg if spec.neck else base, "head")
     snout = 0.13 * h * (1.4 if spec.jaw else 1.0)
     t.add("Bip01_HeadNub", head, snout * np.array([0.0, 0.25, 1.0]))
     if spec.jaw:
-        t.chain(head, ["BN_Jaw", "BN_JawNub"],
-                [snout * np.array([0.0, -0.2, 0.25]), snout * np.array([0.0, -0.05, 0.8])], "jaw")
+        t.chain(
+            head,
+            ["BN_Jaw", "BN_JawNub"],
+            [snout * np.array([0.0, -0.2, 0.25]), snout * np.array([0.0, -0.05, 0.8])],
+            "jaw",
+        )
     return head
 
 
@@ -173,14 +181,28 @@ def _tail(t: _Tree, parent: str, spec: CharacterSpec, h: float) -> str:
 
 
 def _arms(t: _Tree, chest: str, spec: CharacterSpec, h: float) -> None:
-    human = [(0.04, 0.02, 0.01), (0.14, 0, 0), (0.30, 0, 0), (0.27, 0, 0), (0.08, 0, 0),
-             (0.07, 0, 0)]
-    small = [(0.07, -0.06, 0.03), (0.03, -0.03, 0.02), (0.02, -0.10, 0.08), (0, -0.05, 0.10),
-             (0, -0.02, 0.05), (0, -0.01, 0.04)]
+    human = [
+        (0.04, 0.02, 0.01),
+        (0.14, 0, 0),
+        (0.30, 0, 0),
+        (0.27, 0, 0),
+        (0.08, 0, 0),
+        (0.07, 0, 0),
+    ]
+    small = [
+        (0.07, -0.06, 0.03),
+        (0.03, -0.03, 0.02),
+        (0.02, -0.10, 0.08),
+        (0, -0.05, 0.10),
+        (0, -0.02, 0.05),
+        (0, -0.01, 0.04),
+    ]
     table = human if spec.arms == "human" else small
     for tag, s in _SIDES:
-        names = [f"Bip01_{tag}_{n}" for n in ("Clavicle", "UpperArm", "Forearm", "Hand",
-                                               "Finger0", "Finger0Nub")]
+        names = [
+            f"Bip01_{tag}_{n}"
+            for n in ("Clavicle", "UpperArm", "Forearm", "Hand", "Finger0", "Finger0Nub")
+        ]
         offs = [_mirror(v, s) * h for v in table]
         t.chain(chest, names, offs, side=s)
         t.roles["arm_upper"].append(names[1])
@@ -210,47 +232,97 @@ def _toes(t: _Tree, foot: str, prefix: str, n: int, s: float, toe, nub) -> None:
         t.add(f"{name}Nub", name, _mirror(_yaw_vec(nub, spread), s), side=s)
 
 
-def _leg(t: _Tree, parent: str, joints: list[tuple[str, tuple]], s: float, h: float, pole,
-         pair: int, pre: int = 0) -> str:
+def _leg(
+    t: _Tree,
+    parent: str,
+    joints: list[tuple[str, tuple]],
+    s: float,
+    h: float,
+    pole,
+    pair: int,
+    pre: int = 0,
+) -> str:
     """A leg chain (left-side offsets in units of ``h``, mirrored for ``s`` < 0); the joints
     ``pre``, ``pre+1`` and ``pre+2`` are the IK thigh, shin and rigid foot. Returns the tip."""
     names = [n for n, _ in joints]
     tip = t.chain(parent, names, [_mirror(v, s) * h for _, v in joints], side=s)
-    t.legs.append({"side": s, "pair": pair, "upper": names[pre], "lower": names[pre + 1],
-                   "distal": names[pre + 2], "pole": _mirror(pole, s)})
+    t.legs.append(
+        {
+            "side": s,
+            "pair": pair,
+            "upper": names[pre],
+            "lower": names[pre + 1],
+            "distal": names[pre + 2],
+            "pole": _mirror(pole, s),
+        }
+    )
     return tip
 
 
 # --- body plans ---------------------------------------------------------------------------------
 _BIPED_LEGS = {
-    "plantigrade": [("Thigh", (0.10, -0.04, 0)), ("Calf", (0, -0.46, 0.01)),
-                    ("Foot", (0, -0.44, -0.01))],
-    "digitigrade": [("Thigh", (0.12, -0.02, 0)), ("Calf", (0, -0.36, 0.16)),
-                    ("HorseLink", (0, -0.40, -0.14)), ("Foot", (0, -0.22, 0.02))],
+    "plantigrade": [
+        ("Thigh", (0.10, -0.04, 0)),
+        ("Calf", (0, -0.46, 0.01)),
+        ("Foot", (0, -0.44, -0.01)),
+    ],
+    "digitigrade": [
+        ("Thigh", (0.12, -0.02, 0)),
+        ("Calf", (0, -0.36, 0.16)),
+        ("HorseLink", (0, -0.40, -0.14)),
+        ("Foot", (0, -0.22, 0.02)),
+    ],
     "tiny": [("Thigh", (0.15, -0.05, 0)), ("Calf", (0, -0.45, 0.08)), ("Foot", (0, -0.5, -0.08))],
 }
-_BIPED_TOES = {"plantigrade": ((0, -0.06, 0.12), (0, 0, 0.07)),
-               "digitigrade": ((0, 0, 0.12), (0, 0, 0.08))}
+_BIPED_TOES = {
+    "plantigrade": ((0, -0.06, 0.12), (0, 0, 0.07)),
+    "digitigrade": ((0, 0, 0.12), (0, 0, 0.08)),
+}
 _HIND_LEGS = {
-    "digitigrade": [("Thigh", (0.12, -0.05, 0)), ("Calf", (0, -0.33, 0.12)),
-                    ("HorseLink", (0, -0.34, -0.14)), ("Foot", (0, -0.24, 0.01))],
-    "ungulate": [("Thigh", (0.13, -0.06, 0)), ("Calf", (0, -0.30, 0.14)),
-                 ("HorseLink", (0, -0.32, -0.16)), ("Hoof", (0, -0.28, 0.02)),
-                 ("HoofNub", (0, -0.04, 0.06))],
-    "sprawled": [("Thigh", (0.20, 0, -0.02)), ("Calf", (0.6, 0.15, 0)),
-                 ("Foot", (0.15, -1.0, 0.05))],
+    "digitigrade": [
+        ("Thigh", (0.12, -0.05, 0)),
+        ("Calf", (0, -0.33, 0.12)),
+        ("HorseLink", (0, -0.34, -0.14)),
+        ("Foot", (0, -0.24, 0.01)),
+    ],
+    "ungulate": [
+        ("Thigh", (0.13, -0.06, 0)),
+        ("Calf", (0, -0.30, 0.14)),
+        ("HorseLink", (0, -0.32, -0.16)),
+        ("Hoof", (0, -0.28, 0.02)),
+        ("HoofNub", (0, -0.04, 0.06)),
+    ],
+    "sprawled": [
+        ("Thigh", (0.20, 0, -0.02)),
+        ("Calf", (0.6, 0.15, 0)),
+        ("Foot", (0.15, -1.0, 0.05)),
+    ],
 }
 _FRONT_LEGS = {
-    "digitigrade": [("Clavicle", (0.10, -0.10, 0.05)), ("UpperArm", (0, -0.12, -0.04)),
-                    ("Forearm", (0, -0.30, -0.06)), ("Hand", (0, -0.36, 0.06))],
-    "ungulate": [("Clavicle", (0.10, -0.12, 0.05)), ("UpperArm", (0, -0.14, -0.05)),
-                 ("Forearm", (0, -0.30, -0.04)), ("Hand", (0, -0.30, 0.03)),
-                 ("FrontHoof", (0, -0.14, 0.03)), ("FrontHoofNub", (0, 0, 0.07))],
-    "sprawled": [("UpperArm", (0.2, 0, 0.02)), ("Forearm", (0.5, 0.15, 0)),
-                 ("Hand", (0.12, -1.0, -0.05))],
+    "digitigrade": [
+        ("Clavicle", (0.10, -0.10, 0.05)),
+        ("UpperArm", (0, -0.12, -0.04)),
+        ("Forearm", (0, -0.30, -0.06)),
+        ("Hand", (0, -0.36, 0.06)),
+    ],
+    "ungulate": [
+        ("Clavicle", (0.10, -0.12, 0.05)),
+        ("UpperArm", (0, -0.14, -0.05)),
+        ("Forearm", (0, -0.30, -0.04)),
+        ("Hand", (0, -0.30, 0.03)),
+        ("FrontHoof", (0, -0.14, 0.03)),
+        ("FrontHoofNub", (0, 0, 0.07)),
+    ],
+    "sprawled": [
+        ("UpperArm", (0.2, 0, 0.02)),
+        ("Forearm", (0.5, 0.15, 0)),
+        ("Hand", (0.12, -1.0, -0.05)),
+    ],
 }
-_QUAD_TOES = {"digitigrade": (((0, -0.04, 0.08), (0, 0, 0.05)), ((0, -0.12, 0.06), (0, 0, 0.05))),
-              "sprawled": (((0.05, -0.15, 0.2), (0, 0, 0.15)), ((0.05, -0.15, 0.2), (0, 0, 0.15)))}
+_QUAD_TOES = {
+    "digitigrade": (((0, -0.04, 0.08), (0, 0, 0.05)), ((0, -0.12, 0.06), (0, 0, 0.05))),
+    "sprawled": (((0.05, -0.15, 0.2), (0, 0, 0.15)), ((0.05, -0.15, 0.2), (0, 0, 0.15))),
+}
 
 
 def _start(spec: CharacterSpec, height: float) -> tuple[_Tree, str]:
@@ -279,8 +351,13 @@ def _biped(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
         if spec.feet in _BIPED_TOES:
             toe, nub = (np.array(v) * h for v in _BIPED_TOES[spec.feet])
             _toes(t, tip, f"Bip01_{tag}_", spec.toes, s, toe, nub)
-    shoulders = ("Bip01_R_UpperArm", "Bip01_L_UpperArm") if spec.arms != "none" else (
-        ("BN_Wing_R_01", "BN_Wing_L_01") if spec.wings else ("Bip01_R_Thigh", "Bip01_L_Thigh"))
+    shoulders = (
+        ("Bip01_R_UpperArm", "Bip01_L_UpperArm")
+        if spec.arms != "none"
+        else (
+            ("BN_Wing_R_01", "BN_Wing_L_01") if spec.wings else ("Bip01_R_Thigh", "Bip01_L_Thigh")
+        )
+    )
     return t, ("Bip01_R_Thigh", "Bip01_L_Thigh", *shoulders)
 
 
@@ -297,11 +374,20 @@ def _quadruped(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
         pole = (0.6, 0.8, 0) if sprawled else (0, 0, 1)
         tip = _leg(t, pelvis, [(f"Bip01_{tag}_{n}", v) for n, v in hind], s, h, pole, 1)
         pre = 0 if sprawled else 1
-        ftip = _leg(t, chest, [(f"Bip01_{tag}_{n}", v) for n, v in front], s, h,
-                    (0.6, 0.8, 0) if sprawled else (0, 0, -1), 0, pre)
+        ftip = _leg(
+            t,
+            chest,
+            [(f"Bip01_{tag}_{n}", v) for n, v in front],
+            s,
+            h,
+            (0.6, 0.8, 0) if sprawled else (0, 0, -1),
+            0,
+            pre,
+        )
         if spec.feet in _QUAD_TOES:
-            (toe, nub), (ftoe, fnub) = ((np.array(a) * h, np.array(b) * h)
-                                        for a, b in _QUAD_TOES[spec.feet])
+            (toe, nub), (ftoe, fnub) = (
+                (np.array(a) * h, np.array(b) * h) for a, b in _QUAD_TOES[spec.feet]
+            )
             _toes(t, tip, f"Bip01_{tag}_", spec.toes, s, toe, nub)
             _toes(t, ftip, f"Bip01_{tag}_Front", spec.toes, s, ftoe, fnub)
     return t, ("Bip01_R_Thigh", "Bip01_L_Thigh", "Bip01_R_UpperArm", "Bip01_L_UpperArm")
@@ -320,9 +406,11 @@ def _arthropod(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
         for i in range(n):
             d = _yaw_vec((1.0, 0.0, 0.0), -splay[i])
             p = f"Bip01_{tag}_Leg{i + 1}_"
-            joints = [(f"{p}Thigh", (0.15 * b / h, 0.0, z[i] / h)),
-                      (f"{p}Calf", d * 0.8 * reach[i] + (0, 0.9, 0)),
-                      (f"{p}Foot", d * 0.7 * reach[i] + (0, -1.7, 0))]
+            joints = [
+                (f"{p}Thigh", (0.15 * b / h, 0.0, z[i] / h)),
+                (f"{p}Calf", d * 0.8 * reach[i] + (0, 0.9, 0)),
+                (f"{p}Foot", d * 0.7 * reach[i] + (0, -1.7, 0)),
+            ]
             tarsus = [(f"{p}Toe", d * 0.2 + (0, -0.12, 0)), (f"{p}ToeNub", d * 0.2 + (0, -0.08, 0))]
             joints += tarsus if spec.toes > 1 else [(f"{p}FootNub", d * 0.35 + (0, -0.2, 0))]
             _leg(t, root, joints, s, h, d * 0.3 + (0, 1, 0), i)
@@ -335,35 +423,54 @@ def _arthropod(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
             _stinger(t, tip, spec, b)
         else:
             t.add(f"{tip}Nub", tip, (0.0, 0.0, -0.2 * b))
-    front = ("Bip01_R_UpperArm", "Bip01_L_UpperArm") if spec.arms == "claws" else (
-        "Bip01_R_Leg1_Thigh", "Bip01_L_Leg1_Thigh")
+    front = (
+        ("Bip01_R_UpperArm", "Bip01_L_UpperArm")
+        if spec.arms == "claws"
+        else ("Bip01_R_Leg1_Thigh", "Bip01_L_Leg1_Thigh")
+    )
     return t, (f"Bip01_R_Leg{n}_Thigh", f"Bip01_L_Leg{n}_Thigh", *front)
 
 
-def _arthropod_limbs(t: _Tree, root: str, head: str, spec: CharacterSpec, tag: str, s: float,
-                     h: float, b: float) -> None:
+def _arthropod_limbs(
+    t: _Tree, root: str, head: str, spec: CharacterSpec, tag: str, s: float, h: float, b: float
+) -> None:
     """Antennae, palps or claws of one side."""
     if spec.antennae:
         names = [f"BN_Antenna_{tag}_{k:02d}" for k in range(1, spec.antennae + 1)]
         seg = _mirror((0.25, 0.35, 1.0), s) * 0.5 * b / spec.antennae
-        tip = t.chain(head, names, [_mirror((0.05 * b, 0.05 * b, 0.05 * b), s)]
-                      + [seg] * (spec.antennae - 1), "antenna", s)
+        tip = t.chain(
+            head,
+            names,
+            [_mirror((0.05 * b, 0.05 * b, 0.05 * b), s)] + [seg] * (spec.antennae - 1),
+            "antenna",
+            s,
+        )
         t.add(f"{tip}Nub", tip, seg, side=s)
     if spec.arms == "palps":
         offs = [_mirror((0.1 * b, 0.0, 0.08 * b), s), _mirror((0.05 * b, -0.4 * h, 0.15 * b), s)]
         tip = t.chain(head, [f"BN_Palp_{tag}_01", f"BN_Palp_{tag}_02"], offs, "palp", s)
         t.add(f"{tip}Nub", tip, (0.0, -0.15 * h, 0.15 * b), side=s)
     if spec.arms == "claws":
-        hand = t.chain(root, [f"Bip01_{tag}_{n}" for n in ("UpperArm", "Forearm", "Hand")],
-                       [_mirror(v, s) for v in ((0.15 * b, 0.0, 0.3 * b),
-                                                 (0.3 * b, 0.1 * h, 0.25 * b),
-                                                 (0.1 * b, 0.0, 0.35 * b))], side=s)
+        hand = t.chain(
+            root,
+            [f"Bip01_{tag}_{n}" for n in ("UpperArm", "Forearm", "Hand")],
+            [
+                _mirror(v, s)
+                for v in (
+                    (0.15 * b, 0.0, 0.3 * b),
+                    (0.3 * b, 0.1 * h, 0.25 * b),
+                    (0.1 * b, 0.0, 0.35 * b),
+                )
+            ],
+            side=s,
+        )
         t.roles["arm_upper"].append(f"Bip01_{tag}_UpperArm")
         t.roles["arm_lower"].append(f"Bip01_{tag}_Forearm")
         fixed = t.add(f"BN_Pincer_{tag}_01", hand, _mirror((0.02 * b, 0.0, 0.3 * b), s), side=s)
         t.add(f"{fixed}Nub", fixed, (0.0, 0.0, 0.15 * b), side=s)
-        moving = t.add(f"BN_Pincer_{tag}_02", hand, _mirror((-0.06 * b, 0.0, 0.1 * b), s),
-                       "pincer", s)
+        moving = t.add(
+            f"BN_Pincer_{tag}_02", hand, _mirror((-0.06 * b, 0.0, 0.1 * b), s), "pincer", s
+        )
         t.add(f"{moving}Nub", moving, (0.0, 0.0, 0.3 * b), side=s)
 
 
@@ -387,8 +494,12 @@ def _snake(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
         t.add(f"BN_Jaw_{tag}", head, _mirror((0.01, -0.004, 0.012), s) * length, side=s)
     t.add("Bip01_HeadNub", head, (0.0, 0.0, 0.03 * length))
     back = 0.64 * length / (spec.tail + 1)
-    tip = t.chain(root, [f"BN_Tail_{k:02d}" for k in range(1, spec.tail + 1)],
-                  [(0.0, 0.0, -back)] * spec.tail, "tail")
+    tip = t.chain(
+        root,
+        [f"BN_Tail_{k:02d}" for k in range(1, spec.tail + 1)],
+        [(0.0, 0.0, -back)] * spec.tail,
+        "tail",
+    )
     t.add("BN_TailNub", tip, (0.0, 0.0, -back))
     return t, ("BN_Jaw_R", "BN_Jaw_L", "BN_Jaw_R", "BN_Jaw_L")
 
@@ -420,8 +531,10 @@ def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> R
     for j in range(1, len(order)):
         rest[j] += rest[parents[j]]
     joint = (*POSITION_CHANNELS, *JOINT_CHANNELS) if spec.position_channels else JOINT_CHANNELS
-    channels = tuple(ROOT_CHANNELS if j == 0 else () if n.endswith("Nub") and not kids[n]
-                     else joint for j, n in enumerate(order))
+    channels = tuple(
+        ROOT_CHANNELS if j == 0 else () if n.endswith("Nub") and not kids[n] else joint
+        for j, n in enumerate(order)
+    )
     legs = tuple(_make_leg(d, index, rest, order, kids) for d in t.legs)
     if legs:
         length = _stride_unit(legs, offsets, rest)
@@ -429,10 +542,21 @@ def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> R
         span = float(np.ptp(feet_z)) + 2.0 * length
     else:
         length, span = 0.5 * spec.size, spec.size
-    return Rig(spec=spec, names=tuple(order), parents=parents, offsets=offsets, channels=channels,
-               rest=rest, roles={k: tuple(index[n] for n in v) for k, v in t.roles.items()},
-               side=np.array([t.side[n] for n in order]), legs=legs, face_joints=face,
-               pelvis=index[spec.root], length=length, span=span)
+    return Rig(
+        spec=spec,
+        names=tuple(order),
+        parents=parents,
+        offsets=offsets,
+        channels=channels,
+        rest=rest,
+        roles={k: tuple(index[n] for n in v) for k, v in t.roles.items()},
+        side=np.array([t.side[n] for n in order]),
+        legs=legs,
+        face_joints=face,
+        pelvis=index[spec.root],
+        length=length,
+        span=span,
+    )
 
 
 def _stride_unit(legs: tuple[Leg, ...], offsets: np.ndarray, rest: np.ndarray) -> float:
@@ -455,5 +579,12 @@ def _make_leg(d: dict, index: dict[str, int], rest: np.ndarray, order: list[str]
         stack.extend(kids[name])
     contact = min(sorted(below), key=lambda j: rest[j, 1])
     pole = np.asarray(d["pole"], dtype=np.float64)
-    return Leg(side=d["side"], pair=d["pair"], upper=index[d["upper"]], lower=index[d["lower"]],
-               distal=index[d["distal"]], contact=contact, pole=pole / np.linalg.norm(pole))
+    return Leg(
+        side=d["side"],
+        pair=d["pair"],
+        upper=index[d["upper"]],
+        lower=index[d["lower"]],
+        distal=index[d["distal"]],
+        contact=contact,
+        pole=pole / np.linalg.norm(pole),
+    )

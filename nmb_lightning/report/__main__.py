@@ -31,8 +31,10 @@ def _code(sweep: Sweep) -> str:
     recorded = sorted({j.info["git"] for j in sweep.jobs if j.info.get("git")})
     if recorded:
         return ", ".join(f"`{c}`" for c in recorded) + " (recorded by the jobs)"
-    return (f"not recorded by the jobs (a sweep older than job.json); this report was built at "
-            f"`{code_version()}`")
+    return (
+        f"not recorded by the jobs (a sweep older than job.json); this report was built at "
+        f"`{code_version()}`"
+    )
 
 
 def _command(sweep: Sweep) -> str:
@@ -46,10 +48,20 @@ def _command(sweep: Sweep) -> str:
 def _when(sweep: Sweep) -> tuple[str, str, float]:
     first = sweep.dir / "multirun.yaml"  # rewritten by a resumed sweep: the jobs know better
     starts = [j.info["started"] for j in sweep.jobs if "started" in j.info]
-    start = min(starts + [first.stat().st_mtime if first.exists() else
-                          min(j.dir.stat().st_mtime for j in sweep.jobs)])
-    ends = [(j.dir / n).stat().st_mtime for j in sweep.jobs for n in ("done.json", "failed.json")
-            if (j.dir / n).exists()]
+    start = min(
+        starts
+        + [
+            first.stat().st_mtime
+            if first.exists()
+            else min(j.dir.stat().st_mtime for j in sweep.jobs)
+        ]
+    )
+    ends = [
+        (j.dir / n).stat().st_mtime
+        for j in sweep.jobs
+        for n in ("done.json", "failed.json")
+        if (j.dir / n).exists()
+    ]
     end = max(ends) if ends else start
     fmt = "%Y-%m-%d %H:%M:%S UTC"
     return time.strftime(fmt, time.gmtime(start)), time.strftime(fmt, time.gmtime(end)), end - start
@@ -58,8 +70,10 @@ def _when(sweep: Sweep) -> tuple[str, str, float]:
 def _machine() -> str:
     import torch
 
-    return (f"{platform.machine()}, {os.cpu_count()} CPU threads, torch {torch.__version__}, "
-            f"Python {platform.python_version()}")
+    return (
+        f"{platform.machine()}, {os.cpu_count()} CPU threads, torch {torch.__version__}, "
+        f"Python {platform.python_version()}"
+    )
 
 
 def sweep_facts(sweep: Sweep) -> dict:
@@ -69,42 +83,72 @@ def sweep_facts(sweep: Sweep) -> dict:
     if recorded:
         return recorded
     start, end, seconds = _when(sweep)
-    return {"sweep_dir": str(sweep.dir.resolve()), "start": start, "end": end,
-            "seconds": seconds, "machine": _machine(), "code": _code(sweep)}
+    return {
+        "sweep_dir": str(sweep.dir.resolve()),
+        "start": start,
+        "end": end,
+        "seconds": seconds,
+        "machine": _machine(),
+        "code": _code(sweep),
+    }
 
 
 def manifest(sweep: Sweep, facts: dict | None = None) -> list[str]:
     facts = facts or sweep_facts(sweep)
     start, end, seconds = facts["start"], facts["end"], facts["seconds"]
-    data = sorted({str((j.record or {}).get("cache") or (j.config.get("data") or {}).get("raw_dir"))
-                   for j in sweep.jobs if j.record or j.config.get("data")})
-    ckpts = facts.get("checkpoints") or [f"`{j.dir.name}`: `{j.checkpoint}`"
-                                         for j in sweep.jobs if j.checkpoint]
+    data = sorted(
+        {
+            str((j.record or {}).get("cache") or (j.config.get("data") or {}).get("raw_dir"))
+            for j in sweep.jobs
+            if j.record or j.config.get("data")
+        }
+    )
+    ckpts = facts.get("checkpoints") or [
+        f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs if j.checkpoint
+    ]
     secs = [j.info["seconds"] for j in sweep.jobs if "seconds" in j.info]
-    states = {s: sum(j.status == s for j in sweep.jobs) for s in ("done", "pruned", "failed",
-                                                                    "missing")}
-    lines = ["## Manifest", "",
-             f"- command: `{_command(sweep)}`",
-             f"- sweep directory: `{facts['sweep_dir']}`",
-             f"- code: git {facts['code']}",
-             f"- started {start}, last job finished {end} ({seconds / 60:.1f} min wall clock)",
-             "- jobs: " + ", ".join(f"{v} {k}" for k, v in states.items() if v)
-             + (f"; {sum(secs) / 60:.1f} min of job time, median "
-                f"{statistics.median(secs) / 60:.1f} min a job" if secs else ""),
-             f"- machine: {facts['machine']}",
-             "- data: " + ", ".join(f"`{d}`" for d in data if d and d != "None")]
+    states = {
+        s: sum(j.status == s for j in sweep.jobs) for s in ("done", "pruned", "failed", "missing")
+    }
+    lines = [
+        "## Manifest",
+        "",
+        f"- command: `{_command(sweep)}`",
+        f"- sweep directory: `{facts['sweep_dir']}`",
+        f"- code: git {facts['code']}",
+        f"- started {start}, last job finished {end} ({seconds / 60:.1f} min wall clock)",
+        "- jobs: "
+        + ", ".join(f"{v} {k}" for k, v in states.items() if v)
+        + (
+            f"; {sum(secs) / 60:.1f} min of job time, median "
+            f"{statistics.median(secs) / 60:.1f} min a job"
+            if secs
+            else ""
+        ),
+        f"- machine: {facts['machine']}",
+        "- data: " + ", ".join(f"`{d}`" for d in data if d and d != "None"),
+    ]
     if ckpts:
-        lines.append("- checkpoints: " + "; ".join(ckpts[:12]) +
-                     (f"; ... ({len(ckpts)} in all)" if len(ckpts) > 12 else ""))
+        lines.append(
+            "- checkpoints: "
+            + "; ".join(ckpts[:12])
+            + (f"; ... ({len(ckpts)} in all)" if len(ckpts) > 12 else "")
+        )
     failed = [j for j in sweep.jobs if j.status == "failed"]
     for j in failed:
         lines.append(f"- job {j.num} failed: {j.error}")
     return lines
 
 
-def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = "reports",
-          replicates: tuple[str, ...] = REPLICATE_KEYS, strip: bool = True,
-          strip_steps: int = 20, keep_records: bool = True) -> Path:
+def build(
+    sweep_dir: str | Path,
+    name: str | None = None,
+    out_dir: str | Path = "reports",
+    replicates: tuple[str, ...] = REPLICATE_KEYS,
+    strip: bool = True,
+    strip_steps: int = 20,
+    keep_records: bool = True,
+) -> Path:
     """Write ``<out_dir>/<name>.md`` and ``.csv`` (+ figures in ``<out_dir>/<name>/`` and,
     with ``keep_records``, the jobs' records in ``<out_dir>/<name>/runs/``)."""
     from ..utils.fs import atomic_write_text
@@ -119,8 +163,9 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
     figures = out / name
     md_path = out / f"{name}.md"
     if not from_records:  # the checkpoints' paths, as the live sweep has them
-        facts["checkpoints"] = [f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs
-                                if j.checkpoint]
+        facts["checkpoints"] = [
+            f"`{j.dir.name}`: `{j.checkpoint}`" for j in sweep.jobs if j.checkpoint
+        ]
 
     def rel(p: Path) -> str:
         return os.path.relpath(p, md_path.parent)
@@ -129,22 +174,33 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
     tables = eval_tables(groups)
     varying = [k for k in sweep.varying() if k not in replicates]
     reps = [k for k in sweep.varying() if k in replicates]
-    lines = [f"# {name}", "",
-             f"{len(sweep.jobs)} {sweep.task} jobs in `{facts['sweep_dir']}`; rows vary "
-             + (", ".join(f"`{k}`" for k in varying) or "nothing")
-             + ("; averaged over " + ", ".join(f"`{k}`" for k in reps) if reps else "") + ".",
-             "Bold: best, underlined: second best (↓ lower is better, ~1 closest to 1).", ""]
+    lines = [
+        f"# {name}",
+        "",
+        f"{len(sweep.jobs)} {sweep.task} jobs in `{facts['sweep_dir']}`; rows vary "
+        + (", ".join(f"`{k}`" for k in varying) or "nothing")
+        + ("; averaged over " + ", ".join(f"`{k}`" for k in reps) if reps else "")
+        + ".",
+        "Bold: best, underlined: second best (↓ lower is better, ~1 closest to 1).",
+        "",
+    ]
     if "+dirty" in facts["code"] or "not recorded" in facts["code"]:
-        lines[2:2] = [f"> **Not traceable to a commit**: code {facts['code']}. Re-run the sweep "
-                      "from a clean checkout before quoting these figures.", ""]
+        lines[2:2] = [
+            f"> **Not traceable to a commit**: code {facts['code']}. Re-run the sweep "
+            "from a clean checkout before quoting these figures.",
+            "",
+        ]
     for t in tables:
-        lines += [f"## {t.setting} / {t.method}", "", markdown(t), "",
-                  f"Mean {t.err_kind}.", ""]
+        lines += [f"## {t.setting} / {t.method}", "", markdown(t), "", f"Mean {t.err_kind}.", ""]
         png = plots.metric_bars(t, figures / f"metrics_{t.setting}_{t.method}.png")
         lines += [f"![metrics {t.setting} {t.method}]({rel(png)})", ""]
     if not tables and any(j.flat for j in sweep.jobs):
-        lines += ["## Final validation loss", "", "| setting | jobs | val/loss ↓ |",
-                  "|---|---|---|"]
+        lines += [
+            "## Final validation loss",
+            "",
+            "| setting | jobs | val/loss ↓ |",
+            "|---|---|---|",
+        ]
         for g in groups:
             vals = [j.flat["val/loss"] for j in g.done if "val/loss" in j.flat]
             if vals:
@@ -157,17 +213,29 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
         lines += ["## Training curves", "", f"![training curves]({rel(curves)})", ""]
     probes = probe_rows(groups)
     if probes:
-        lines += ["## Latent k-NN probes", "",
-                  "| setting | probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
-                  "|---|---|---|---|---|---|---|---|"]
-        lines += [f"| {lab} | {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
-                  f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |" for lab, task, r in probes]
+        lines += [
+            "## Latent k-NN probes",
+            "",
+            "| setting | probe | classes | chance | F1 k=1 | k=5 | k=15 | k=30 |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {lab} | {task} | {r['classes']} | {r['chance']:.2f} | {r['k1']:.2f} | "
+            f"{r['k5']:.2f} | {r['k15']:.2f} | {r['k30']:.2f} |"
+            for lab, task, r in probes
+        ]
         png = plots.probe_plot(probes, figures / "probes.png")
         lines += ["", f"![k-NN probes]({rel(png)})", ""]
     tsne = plots.copy_tsne(groups, figures)
     if tsne:
-        lines += ["## Latent t-SNE", "", " ".join(f"![{lab}]({rel(p)})" for lab, p in tsne), "",
-                  "Left to right: " + ", ".join(lab for lab, _ in tsne) + ".", ""]
+        lines += [
+            "## Latent t-SNE",
+            "",
+            " ".join(f"![{lab}]({rel(p)})" for lab, p in tsne),
+            "",
+            "Left to right: " + ", ".join(lab for lab, _ in tsne) + ".",
+            "",
+        ]
     if strip:
         kept = sweep.dir.parent / "blend_strip.png"
         if from_records:  # no checkpoints in the records: the strip their report drew
@@ -181,10 +249,15 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
             png = plots.blend_strip(groups, figures / "blend_strip.png", steps=strip_steps)
             facts["strip_steps"] = strip_steps if png else None
         if png:
-            lines += ["## Blend frames", "",
-                      f"First in-skeleton benchmark pair of each setting ({strip_steps} DDIM "
-                      "steps), stills from just before to just after the transition.", "",
-                      f"![blend strip]({rel(png)})", ""]
+            lines += [
+                "## Blend frames",
+                "",
+                f"First in-skeleton benchmark pair of each setting ({strip_steps} DDIM "
+                "steps), stills from just before to just after the transition.",
+                "",
+                f"![blend strip]({rel(png)})",
+                "",
+            ]
     if sweep.optuna:
         from .optuna_report import section
 
@@ -194,8 +267,10 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
         archive(sweep, figures / "runs", facts)
     if keep_records or from_records:
         runs = f"{name}/runs"  # where the records sit beside the report
-        lines += [f"- records: `{runs}` (rebuild: `python -m nmb_lightning.report "
-                  f"reports/{runs} --name {name}`)"]
+        lines += [
+            f"- records: `{runs}` (rebuild: `python -m nmb_lightning.report "
+            f"reports/{runs} --name {name}`)"
+        ]
     atomic_write_text(md_path, "\n".join(lines) + "\n")
     rows = csv_rows(tables)
     if rows:
@@ -209,22 +284,33 @@ def build(sweep_dir: str | Path, name: str | None = None, out_dir: str | Path = 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m nmb_lightning.report", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("sweep_dir", help="a multirun directory (multirun/DATE/TIME or an Optuna "
-                                      "study's folder)")
+    ap = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "sweep_dir", help="a multirun directory (multirun/DATE/TIME or an Optuna study's folder)"
+    )
     ap.add_argument("--name", help="report name (default: the folder's name)")
     ap.add_argument("--out", default="reports", help="where the report goes (default: reports)")
-    ap.add_argument("--replicates", default=",".join(REPLICATE_KEYS),
-                    help="overrides averaged over rather than reported as rows "
-                         "(default: %(default)s)")
+    ap.add_argument(
+        "--replicates",
+        default=",".join(REPLICATE_KEYS),
+        help="overrides averaged over rather than reported as rows (default: %(default)s)",
+    )
     ap.add_argument("--no-strip", action="store_true", help="skip the blend-frame strip")
     ap.add_argument("--strip-steps", type=int, default=20)
     args = ap.parse_args(argv)
     try:
-        md = build(args.sweep_dir, args.name, args.out,
-                   tuple(k for k in args.replicates.split(",") if k), not args.no_strip,
-                   args.strip_steps)
+        md = build(
+            args.sweep_dir,
+            args.name,
+            args.out,
+            tuple(k for k in args.replicates.split(",") if k),
+            not args.no_strip,
+            args.strip_steps,
+        )
     except (ReportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

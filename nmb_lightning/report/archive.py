@@ -14,10 +14,22 @@ from pathlib import Path
 from .collect import Sweep
 
 SOURCE = "source.json"
-JOB_FILES = (".hydra/overrides.yaml", ".hydra/config.yaml", "config.yaml", "done.json",
-             "failed.json", "metrics.json", "metrics.md", "job.json", "csv/metrics.csv",
-             "latent_tsne.png", "pairs/in_skel/ref.txt", "pairs/in_skel/tgt.txt",
-             "pairs/x_skel/ref.txt", "pairs/x_skel/tgt.txt")
+JOB_FILES = (
+    ".hydra/overrides.yaml",
+    ".hydra/config.yaml",
+    "config.yaml",
+    "done.json",
+    "failed.json",
+    "metrics.json",
+    "metrics.md",
+    "job.json",
+    "csv/metrics.csv",
+    "latent_tsne.png",
+    "pairs/in_skel/ref.txt",
+    "pairs/in_skel/tgt.txt",
+    "pairs/x_skel/ref.txt",
+    "pairs/x_skel/tgt.txt",
+)
 SWEEP_FILES = ("multirun.yaml", "optimization_results.yaml")
 STUDY_DB = "study.db"
 
@@ -44,8 +56,8 @@ def archive(sweep: Sweep, dest: Path, source: dict) -> Path:
             if (sweep.dir / name).exists():
                 shutil.copyfile(sweep.dir / name, tmp / name)
         storage = (sweep.optuna or {}).get("storage") or ""
-        if storage.startswith("sqlite:///") and Path(storage[len("sqlite:///"):]).exists():
-            shutil.copyfile(storage[len("sqlite:///"):], tmp / STUDY_DB)
+        if storage.startswith("sqlite:///") and Path(storage[len("sqlite:///") :]).exists():
+            shutil.copyfile(storage[len("sqlite:///") :], tmp / STUDY_DB)
         for job in sweep.jobs:
             for rel in JOB_FILES:
                 src = job.dir / rel

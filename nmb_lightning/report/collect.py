@@ -24,13 +24,13 @@ class ReportError(ValueError):
 class Job:
     num: int
     dir: Path
-    params: dict[str, str]            # override key (without +/++) -> value text
-    status: str                       # done | failed | pruned | missing
-    flat: dict[str, Any] = field(default_factory=dict)    # done.json: the job's flat metrics
-    record: dict | None = None        # metrics.json: the evaluation record
+    params: dict[str, str]  # override key (without +/++) -> value text
+    status: str  # done | failed | pruned | missing
+    flat: dict[str, Any] = field(default_factory=dict)  # done.json: the job's flat metrics
+    record: dict | None = None  # metrics.json: the evaluation record
     error: str | None = None
     config: dict = field(default_factory=dict)
-    info: dict = field(default_factory=dict)   # job.json: started, seconds, git, host
+    info: dict = field(default_factory=dict)  # job.json: started, seconds, git, host
     _curves: dict | None = field(default=None, repr=False)
 
     @property
@@ -54,26 +54,28 @@ class Job:
                     for row in csv.DictReader(f):
                         for k, v in row.items():
                             if k not in ("step", "epoch") and v not in (None, ""):
-                                self._curves.setdefault(k, []).append((int(row["step"]),
-                                                                       float(v)))
+                                self._curves.setdefault(k, []).append((int(row["step"]), float(v)))
         return self._curves
 
 
 @dataclass
 class Sweep:
     dir: Path
-    task: str                          # train | evaluate
+    task: str  # train | evaluate
     jobs: list[Job]
-    multirun: dict                     # multirun.yaml (the sweep's own config)
-    optuna: dict | None = None         # optimization_results.yaml of an Optuna study
+    multirun: dict  # multirun.yaml (the sweep's own config)
+    optuna: dict | None = None  # optimization_results.yaml of an Optuna study
 
     def varying(self) -> list[str]:
         """Override keys whose value differs between jobs, in override order."""
         keys: list[str] = []
         for j in self.jobs:
             keys += [k for k in j.params if k not in keys]
-        return [k for k in keys
-                if k not in INTERNAL_KEYS and len({j.params.get(k) for j in self.jobs}) > 1]
+        return [
+            k
+            for k in keys
+            if k not in INTERNAL_KEYS and len({j.params.get(k) for j in self.jobs}) > 1
+        ]
 
 
 def _key(override: str) -> tuple[str, str]:
@@ -110,8 +112,9 @@ def load_sweep(sweep_dir: str | Path) -> Sweep:
     root = Path(sweep_dir)
     if not root.is_dir():
         raise ReportError(f"{root}: no such directory")
-    job_dirs = sorted((p for p in root.iterdir() if p.is_dir() and p.name.isdigit()),
-                      key=lambda p: int(p.name))
+    job_dirs = sorted(
+        (p for p in root.iterdir() if p.is_dir() and p.name.isdigit()), key=lambda p: int(p.name)
+    )
     if not job_dirs:
         raise ReportError(f"{root}: no job folders (0/, 1/, ...): is this a multirun directory?")
     jobs = [load_job(p) for p in job_dirs if (p / ".hydra" / "overrides.yaml").exists()]

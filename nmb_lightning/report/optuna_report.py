@@ -19,7 +19,7 @@ def load_study(sweep: Sweep):
     storage = study_storage(sweep)
     if not storage:
         return None
-    if storage.startswith("sqlite:///") and not Path(storage[len("sqlite:///"):]).exists():
+    if storage.startswith("sqlite:///") and not Path(storage[len("sqlite:///") :]).exists():
         return None
     return optuna.load_study(study_name=info["study_name"], storage=storage)
 
@@ -53,9 +53,14 @@ def history_plot(study, path: Path, objective: str, direction: str) -> Path:
     a.scatter(xs, ys, color=_COLORS[0], label="complete", zorder=3)
     pr = [t for t in study.trials if t.state == TrialState.PRUNED and t.intermediate_values]
     if pr:
-        a.scatter([t.number for t in pr],
-                  [t.intermediate_values[max(t.intermediate_values)] for t in pr],
-                  marker="x", color=_COLORS[3], label="pruned (last reported)", zorder=3)
+        a.scatter(
+            [t.number for t in pr],
+            [t.intermediate_values[max(t.intermediate_values)] for t in pr],
+            marker="x",
+            color=_COLORS[3],
+            label="pruned (last reported)",
+            zorder=3,
+        )
     if bx:
         a.step(bx, by, where="post", color="k", lw=1, label="best so far")
     a.set_xlabel("trial")
@@ -66,9 +71,16 @@ def history_plot(study, path: Path, objective: str, direction: str) -> Path:
     for t in study.trials:
         if t.intermediate_values:
             steps = sorted(t.intermediate_values)
-            b.plot(steps, [t.intermediate_values[s] for s in steps],
-                   ls="--" if t.state == TrialState.PRUNED else "-", lw=1.1, marker="o", ms=3,
-                   color=_COLORS[t.number % len(_COLORS)], label=f"trial {t.number}")
+            b.plot(
+                steps,
+                [t.intermediate_values[s] for s in steps],
+                ls="--" if t.state == TrialState.PRUNED else "-",
+                lw=1.1,
+                marker="o",
+                ms=3,
+                color=_COLORS[t.number % len(_COLORS)],
+                label=f"trial {t.number}",
+            )
     b.set_xlabel("step")
     b.set_ylabel("reported value (pruning)")
     b.set_title("intermediate values (dashed: pruned)", fontsize=10)
@@ -84,37 +96,53 @@ def section(sweep: Sweep, figures: Path, rel) -> list[str]:
 
     info = sweep.optuna or {}
     lines = ["## Optuna study", ""]
-    lines.append(f"Study `{info.get('study_name')}` on `{info.get('storage')}`: "
-                 f"{info.get('direction')} `{info.get('objective')}`; trial states "
-                 + ", ".join(f"{k} {v}" for k, v in (info.get("states") or {}).items() if v) + ".")
+    lines.append(
+        f"Study `{info.get('study_name')}` on `{info.get('storage')}`: "
+        f"{info.get('direction')} `{info.get('objective')}`; trial states "
+        + ", ".join(f"{k} {v}" for k, v in (info.get("states") or {}).items() if v)
+        + "."
+    )
     lines.append("")
     if "best_params" in info:
         job = Path(str(info.get("best_job_dir"))).name
-        lines += [f"**Best trial {info['best_trial']}**: {info['objective']} = "
-                  f"{info['best_value']:.4f} (job `{job}`)", "",
-                  "| parameter | best value |", "|---|---|"]
+        lines += [
+            f"**Best trial {info['best_trial']}**: {info['objective']} = "
+            f"{info['best_value']:.4f} (job `{job}`)",
+            "",
+            "| parameter | best value |",
+            "|---|---|",
+        ]
         lines += [f"| `{k}` | {v} |" for k, v in info["best_params"].items()]
         lines.append("")
     study = load_study(sweep)
     if study is None:
-        lines.append("(the study's storage is not reachable from here: importances and history "
-                     "omitted)")
+        lines.append(
+            "(the study's storage is not reachable from here: importances and history omitted)"
+        )
         return lines
     imp = importances(study)
     if imp:
         lines += ["| parameter | importance (fANOVA) |", "|---|---|"]
         lines += [f"| `{k}` | {v:.3f} |" for k, v in imp.items()]
         lines.append("")
-    lines += ["| trial | state | value | " + " | ".join(f"`{k}`" for k in _names(study))
-              + " | last step |", "|---|---|---|" + "---|" * len(_names(study)) + "---|"]
+    lines += [
+        "| trial | state | value | "
+        + " | ".join(f"`{k}`" for k in _names(study))
+        + " | last step |",
+        "|---|---|---|" + "---|" * len(_names(study)) + "---|",
+    ]
     for t in study.trials:
         last = max(t.intermediate_values) if t.intermediate_values else "–"
         value = "–" if t.value is None else f"{t.value:.4f}"
         params = " | ".join(_fmt(t.params.get(k, "–")) for k in _names(study))
         lines.append(f"| {t.number} | {t.state.name.lower()} | {value} | {params} | {last} |")
     lines.append("")
-    png = history_plot(study, figures / "optuna_history.png", str(info.get("objective")),
-                       str(info.get("direction", "minimize")))
+    png = history_plot(
+        study,
+        figures / "optuna_history.png",
+        str(info.get("objective")),
+        str(info.get("direction", "minimize")),
+    )
     lines += [f"![optimisation history]({rel(png)})", ""]
     pruned = len(study.get_trials(deepcopy=False, states=(TrialState.PRUNED,)))
     pruner = ((sweep.multirun.get("hydra") or {}).get("sweeper") or {}).get("pruner") or {}

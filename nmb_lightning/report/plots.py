@@ -29,8 +29,9 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def training_curves(groups: list[Group], path: Path,
-                    keys: tuple[str, ...] = ("val/loss", "train/loss")) -> Path | None:
+def training_curves(
+    groups: list[Group], path: Path, keys: tuple[str, ...] = ("val/loss", "train/loss")
+) -> Path | None:
     """One line per job, coloured by group (replicates share a colour)."""
     keys = tuple(k for k in keys if any(j.curve(k) for g in groups for j in g.jobs))
     if not keys:
@@ -48,10 +49,16 @@ def training_curves(groups: list[Group], path: Path,
                     ax.plot(s, v, color=color, alpha=0.15, lw=0.8)
                     w = max(len(v) // 20, 3)
                     v = np.convolve(v, np.ones(w) / w, mode="valid")
-                    s = s[w - 1:]
-                ax.plot(s, v, color=color, alpha=0.9, lw=1.2,
-                        ls="--" if j.status == "pruned" else "-",
-                        label=g.label if k == 0 else None)
+                    s = s[w - 1 :]
+                ax.plot(
+                    s,
+                    v,
+                    color=color,
+                    alpha=0.9,
+                    lw=1.2,
+                    ls="--" if j.status == "pruned" else "-",
+                    label=g.label if k == 0 else None,
+                )
         ax.set_xlabel("step")
         ax.set_ylabel(key)
         ax.set_yscale("log")
@@ -122,8 +129,9 @@ def copy_tsne(groups: list[Group], folder: Path) -> list[tuple[str, Path]]:
     return out
 
 
-def blend_strip(groups: list[Group], path: Path, steps: int = 20, frames: int = 6,
-                size: int = 200) -> Path | None:
+def blend_strip(
+    groups: list[Group], path: Path, steps: int = 20, frames: int = 6, size: int = 200
+) -> Path | None:
     """One row per group: ``frames`` stills across the transition of the first in-skeleton
     benchmark pair, blended by that group's first checkpoint with its schedule."""
     from PIL import Image, ImageDraw
@@ -144,8 +152,15 @@ def blend_strip(groups: list[Group], path: Path, steps: int = 20, frames: int = 
         sched = job.config.get("schedule") or (job.config.get("evaluate") or {}).get("schedule")
         schedule = Schedule(**sched) if isinstance(sched, dict) else None
         with tempfile.TemporaryDirectory() as tmp:
-            out = blend_clips(load_checkpoint(job.checkpoint), pairs[0][0], pairs[0][1], tmp,
-                              steps=steps, schedule=schedule, gif=False)
+            out = blend_clips(
+                load_checkpoint(job.checkpoint),
+                pairs[0][0],
+                pairs[0][1],
+                tmp,
+                steps=steps,
+                schedule=schedule,
+                gif=False,
+            )
         pos = out.exported[0].reconstruction.positions
         s, e = out.result.timeline.transition
         picks = np.linspace(max(s - 10, 0), min(e + 10, len(pos) - 1), frames).round().astype(int)

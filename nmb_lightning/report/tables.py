@@ -12,27 +12,40 @@ import numpy as np
 from .collect import REPLICATE_KEYS, Job, Sweep
 
 # (metric key in the evaluation record, column title, what "best" means)
-EVAL_METRICS = (("fid", "FID ↓", "min"), ("fid_own", "FID own encoder ↓", "min"),
-                ("proximity", "Proximity ↓", "min"), ("jerk_ratio", "Jerk ratio ~1", "one"),
-                ("jerk_median", "Jerk ratio median ~1", "one"),
-                ("intra_div_diff", "IntraDivDiff ↓", "min"))
+EVAL_METRICS = (
+    ("fid", "FID ↓", "min"),
+    ("fid_own", "FID own encoder ↓", "min"),
+    ("proximity", "Proximity ↓", "min"),
+    ("jerk_ratio", "Jerk ratio ~1", "one"),
+    ("jerk_median", "Jerk ratio median ~1", "one"),
+    ("intra_div_diff", "IntraDivDiff ↓", "min"),
+)
 # Reference rows: scored by the same code on the same pairs, shown under each method's table
 # (what "good" is on these pairs), never ranked against the models.
-REFERENCES = {"nla_euler": "NLA crossfade (Euler)", "nla_quaternion": "NLA crossfade (quaternion)",
-              "gt": "ground-truth windows"}
+REFERENCES = {
+    "nla_euler": "NLA crossfade (Euler)",
+    "nla_quaternion": "NLA crossfade (quaternion)",
+    "gt": "ground-truth windows",
+}
 # The paper's row names for the settings it reports.
-LABELS = {("ablation", "none"): "Full", ("ablation", "wo_rot"): "w/o Rot",
-          ("ablation", "wo_vel"): "w/o Vel", ("ablation", "only_rot"): "Rot only",
-          ("ablation", "only_vel"): "Vel only", ("schedule", "ease"): "Ease 1.0",
-          ("schedule", "linear"): "Linear", ("schedule", "ease2"): "Ease 2.0",
-          ("schedule", "constant"): "Constant"}
+LABELS = {
+    ("ablation", "none"): "Full",
+    ("ablation", "wo_rot"): "w/o Rot",
+    ("ablation", "wo_vel"): "w/o Vel",
+    ("ablation", "only_rot"): "Rot only",
+    ("ablation", "only_vel"): "Vel only",
+    ("schedule", "ease"): "Ease 1.0",
+    ("schedule", "linear"): "Linear",
+    ("schedule", "ease2"): "Ease 2.0",
+    ("schedule", "constant"): "Constant",
+}
 
 
 @dataclass
 class Cell:
     mean: float
-    err: float | None      # ± value (see Table.err_kind)
-    n: int                 # replicates (jobs) behind the mean
+    err: float | None  # ± value (see Table.err_kind)
+    n: int  # replicates (jobs) behind the mean
 
     def text(self, digits: int = 3) -> str:
         if not math.isfinite(self.mean):
@@ -97,8 +110,7 @@ def _metrics(r: dict) -> dict:
 
 def _results(job: Job) -> dict[tuple[str, str], dict]:
     """(setting, method) -> metrics of a job's evaluation record."""
-    return {(r["setting"], r["method"]): _metrics(r)
-            for r in (job.record or {}).get("results", [])}
+    return {(r["setting"], r["method"]): _metrics(r) for r in (job.record or {}).get("results", [])}
 
 
 def _cells(jobs: list[Job], results: dict[int, dict], combo: tuple[str, str]) -> dict[str, Cell]:
@@ -106,9 +118,10 @@ def _cells(jobs: list[Job], results: dict[int, dict], combo: tuple[str, str]) ->
     for name, _, _ in EVAL_METRICS:
         ms = [results[id(j)][combo][name] for j in jobs if name in results[id(j)].get(combo, {})]
         if ms:
-            cells[name] = _aggregate([m["mean"] for m in ms],
-                                     [m.get("se" if name.startswith("fid") else "std")
-                                      for m in ms])
+            cells[name] = _aggregate(
+                [m["mean"] for m in ms],
+                [m.get("se" if name.startswith("fid") else "std") for m in ms],
+            )
     return cells
 
 
@@ -120,8 +133,11 @@ def eval_tables(groups: list[Group]) -> list[Table]:
     combos = list(dict.fromkeys(c for r in results.values() for c in r))
     methods = {s for s, m in combos if m not in REFERENCES}
     reps = max(len(g.done) for g in groups)
-    err_kind = ("± std over replicates" if reps >= 2 else
-                "± over pairs as the paper: SE for FID, std for the others")
+    err_kind = (
+        "± std over replicates"
+        if reps >= 2
+        else "± over pairs as the paper: SE for FID, std for the others"
+    )
     every = [j for g in groups for j in g.done]
     tables = []
     for combo in combos:
@@ -166,8 +182,10 @@ def markdown(t: Table) -> str:
     cols = [*EVAL_METRICS, ("val/loss", "val/loss ↓", "min")]
     cols = [c for c in cols if any(c[0] in cells for _, cells in t.rows)]
     ranks = {name: _ranks(t, name, goal) for name, _, goal in cols}
-    lines = ["| setting | jobs | " + " | ".join(title for _, title, _ in cols) + " |",
-             "|---|---|" + "---|" * len(cols)]
+    lines = [
+        "| setting | jobs | " + " | ".join(title for _, title, _ in cols) + " |",
+        "|---|---|" + "---|" * len(cols),
+    ]
     for i, (g, cells) in enumerate(t.rows):
         parts = []
         for name, _, _ in cols:
@@ -177,8 +195,9 @@ def markdown(t: Table) -> str:
             parts.append(f"**{s}**" if rank == 1 else f"<u>{s}</u>" if rank == 2 else s)
         n_done, n_all = len(g.done), len(g.jobs)
         jobs = f"{n_done}" if n_done == n_all else f"{n_done}/{n_all}"
-        lines.append(f"| {f'*{g.label}*' if g.reference else g.label} | {jobs} | "
-                     + " | ".join(parts) + " |")
+        lines.append(
+            f"| {f'*{g.label}*' if g.reference else g.label} | {jobs} | " + " | ".join(parts) + " |"
+        )
     return "\n".join(lines)
 
 
@@ -186,8 +205,14 @@ def csv_rows(tables: list[Table]) -> list[dict]:
     rows = []
     for t in tables:
         for g, cells in t.rows:
-            row = {"setting": t.setting, "method": g.reference or t.method, "group": g.label,
-                   **{k: v for k, v in g.key}, "jobs_done": len(g.done), "jobs": len(g.jobs)}
+            row = {
+                "setting": t.setting,
+                "method": g.reference or t.method,
+                "group": g.label,
+                **{k: v for k, v in g.key},
+                "jobs_done": len(g.done),
+                "jobs": len(g.jobs),
+            }
             for name, c in cells.items():
                 row[f"{name}_mean"] = c.mean
                 row[f"{name}_err"] = "" if c.err is None else c.err
@@ -205,6 +230,12 @@ def probe_rows(groups: list[Group]) -> list[tuple[str, str, dict]]:
             rs = [p[task] for p in probes if task in p]
             if rs:
                 keys = ("chance", "k1", "k5", "k15", "k30")
-                out.append((g.label, task, {k: float(np.mean([r[k] for r in rs])) for k in keys}
-                            | {"classes": rs[0]["classes"], "n": len(rs)}))
+                out.append(
+                    (
+                        g.label,
+                        task,
+                        {k: float(np.mean([r[k] for r in rs])) for k in keys}
+                        | {"classes": rs[0]["classes"], "n": len(rs)},
+                    )
+                )
     return out

@@ -27,8 +27,11 @@ def _job_subprocess_cmd(local_rank: int) -> tuple[Sequence[str], str]:
     else:
         command = [sys.executable, "-m", __main__.__spec__.name]
     command += list(hc.overrides.task)
-    command += [f'hydra.run.dir="{hc.runtime.output_dir}"',
-                f"hydra.job.name={hc.job.name}_ddp_rank_{local_rank}", "hydra.output_subdir=null"]
+    command += [
+        f'hydra.run.dir="{hc.runtime.output_dir}"',
+        f"hydra.job.name={hc.job.name}_ddp_rank_{local_rank}",
+        "hydra.output_subdir=null",
+    ]
     return command, get_original_cwd()
 
 

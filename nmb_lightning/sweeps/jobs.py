@@ -28,8 +28,12 @@ def job_state() -> tuple[bool, Path]:
     return hc.mode == RunMode.MULTIRUN, Path(hc.runtime.output_dir)
 
 
-def run_cli_job(task: Callable[[], dict], debug: bool = False, rerun_done: bool = False,
-                is_writer: Callable[[], bool] = lambda: True) -> dict | None:
+def run_cli_job(
+    task: Callable[[], dict],
+    debug: bool = False,
+    rerun_done: bool = False,
+    is_writer: Callable[[], bool] = lambda: True,
+) -> dict | None:
     """Run ``task`` (returning flat metrics) as a single run or as one multirun job.
 
     A single run exits with run_user_task's code on user errors. Inside a multirun any failure
@@ -74,11 +78,29 @@ def code_version() -> str:
     """The git commit of the running code (``+dirty`` with local changes), or "unknown"."""
     repo = Path(__file__).resolve().parents[2]
     try:
-        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], check=True,
-                              capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
-                                "nmb_lightning", "conf", "sweeps"], capture_output=True,
-                               text=True, timeout=10).stdout.strip()
+        head = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"],
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            [
+                "git",
+                "-C",
+                str(repo),
+                "status",
+                "--porcelain",
+                "--",
+                "nmb_lightning",
+                "conf",
+                "sweeps",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return head + ("+dirty" if dirty else "")
@@ -86,12 +108,19 @@ def code_version() -> str:
 
 def provenance(prog: str, argv: list[str] | None = None) -> dict[str, str]:
     """``git`` (the running code's commit) and ``command`` (as typed) for a run's record."""
-    return {"git": code_version(),
-            "command": " ".join([f"python -m {prog}", *(sys.argv[1:] if argv is None else argv)])}
+    return {
+        "git": code_version(),
+        "command": " ".join([f"python -m {prog}", *(sys.argv[1:] if argv is None else argv)]),
+    }
 
 
 def _write_job_record(job_dir: Path, started: float, state: str) -> None:
     """``job.json``: when and where the job ran and on which code (read by the reports)."""
-    record = {"state": state, "started": started, "seconds": time.time() - started,
-              "git": code_version(), "host": platform.node()}
+    record = {
+        "state": state,
+        "started": started,
+        "seconds": time.time() - started,
+        "git": code_version(),
+        "host": platform.node(),
+    }
     atomic_write_text(job_dir / "job.json", json.dumps(record, indent=1) + "\n")

@@ -54,8 +54,10 @@ def _distribution(name: str, value: Any):
         if "int" in v.tags or (isinstance(v.start, int) and isinstance(v.end, int) and not log):
             return D.IntDistribution(int(v.start), int(v.end), log=log)
         return D.FloatDistribution(float(v.start), float(v.end), log=log)
-    raise SweepConfigError(f"search space {name}: {value!r} is not a sweep (use choice(...), "
-                           "range(...), interval(...) or tag(log, interval(...)))")
+    raise SweepConfigError(
+        f"search space {name}: {value!r} is not a sweep (use choice(...), "
+        "range(...), interval(...) or tag(log, interval(...)))"
+    )
 
 
 def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -110,9 +112,20 @@ def default_storage(path: Path) -> str:
 class StudyDriver:
     """The sweep loop, independent of Hydra's plugin classes (which only delegate here)."""
 
-    def __init__(self, study_name: str, storage: str | None, direction: str, objective: str,
-                 n_trials: int, n_jobs: int, sampler: Any, pruner: Any, params: Any,
-                 enqueue: Sequence[Mapping] | None, prune_on: str) -> None:
+    def __init__(
+        self,
+        study_name: str,
+        storage: str | None,
+        direction: str,
+        objective: str,
+        n_trials: int,
+        n_jobs: int,
+        sampler: Any,
+        pruner: Any,
+        params: Any,
+        enqueue: Sequence[Mapping] | None,
+        prune_on: str,
+    ) -> None:
         if direction not in ("minimize", "maximize"):
             raise SweepConfigError(f"direction {direction!r}: choose minimize or maximize")
         if n_trials < 1 or n_jobs < 1:
@@ -128,14 +141,21 @@ class StudyDriver:
         import optuna
 
         if self.storage and self.storage.startswith("sqlite:///"):
-            Path(self.storage[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
-        study = optuna.create_study(study_name=self.study_name, storage=self.storage,
-                                    sampler=_instantiate(self.sampler_cfg),
-                                    pruner=_instantiate(self.pruner_cfg),
-                                    direction=self.direction, load_if_exists=True)
+            Path(self.storage[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+        study = optuna.create_study(
+            study_name=self.study_name,
+            storage=self.storage,
+            sampler=_instantiate(self.sampler_cfg),
+            pruner=_instantiate(self.pruner_cfg),
+            direction=self.direction,
+            load_if_exists=True,
+        )
         n = len(study.trials)
-        seed = (self.sampler_cfg or {}).get("seed") if isinstance(
-            self.sampler_cfg, (dict, DictConfig)) else None
+        seed = (
+            (self.sampler_cfg or {}).get("seed")
+            if isinstance(self.sampler_cfg, (dict, DictConfig))
+            else None
+        )
         if n and seed is not None:
             # a resumed study with the same seed would replay the first run's random draws
             from hydra.utils import instantiate
@@ -149,23 +169,36 @@ class StudyDriver:
         from optuna.trial import TrialState
 
         fixed, extra = split_arguments(arguments)
-        space = {**search_space(OmegaConf.to_container(self.params, resolve=True)
-                                if OmegaConf.is_config(self.params) else self.params), **extra}
+        space = {
+            **search_space(
+                OmegaConf.to_container(self.params, resolve=True)
+                if OmegaConf.is_config(self.params)
+                else self.params
+            ),
+            **extra,
+        }
         if not space:
-            raise SweepConfigError("the Optuna sweeper has no parameters: set "
-                                   "hydra.sweeper.params (see sweeps/hparams_search/)")
+            raise SweepConfigError(
+                "the Optuna sweeper has no parameters: set "
+                "hydra.sweeper.params (see sweeps/hparams_search/)"
+            )
         study = self.open_study()
         for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             study.tell(t.number, state=TrialState.FAIL)  # left running by a killed sweep
-        queued = {json.dumps(t.params or t.system_attrs.get("fixed_params", {}), sort_keys=True,
-                             default=str) for t in study.get_trials(deepcopy=False)}
+        queued = {
+            json.dumps(
+                t.params or t.system_attrs.get("fixed_params", {}), sort_keys=True, default=str
+            )
+            for t in study.get_trials(deepcopy=False)
+        }
         for params in self.enqueue:
             if json.dumps(params, sort_keys=True, default=str) not in queued:
                 study.enqueue_trial(params)
         counted = (TrialState.COMPLETE, TrialState.PRUNED)
         # continue the job numbering of a resumed study's folder
-        job_idx = 1 + max((int(p.name) for p in Path(sweep_dir).iterdir() if p.name.isdigit()),
-                          default=-1)
+        job_idx = 1 + max(
+            (int(p.name) for p in Path(sweep_dir).iterdir() if p.name.isdigit()), default=-1
+        )
         while True:
             write_results(study, Path(sweep_dir), self)  # progress on disk after every batch
             finished = len(study.get_trials(deepcopy=False, states=counted))
@@ -173,8 +206,12 @@ class StudyDriver:
             if todo <= 0:
                 break
             trials = [study.ask(space) for _ in range(min(self.n_jobs, todo))]
-            overrides = [fixed + [f"{k}={_format(v)}" for k, v in t.params.items()]
-                         + [f"+{TRIAL_KEY}={t._trial_id}"] for t in trials]
+            overrides = [
+                fixed
+                + [f"{k}={_format(v)}" for k, v in t.params.items()]
+                + [f"+{TRIAL_KEY}={t._trial_id}"]
+                for t in trials
+            ]
             returns = launch(overrides, job_idx)
             job_idx += len(trials)
             for trial, ret in zip(trials, returns, strict=True):
@@ -186,8 +223,10 @@ class StudyDriver:
                     study.tell(trial, state=TrialState.PRUNED)
                 elif self.objective not in value or not math.isfinite(value[self.objective]):
                     study.tell(trial, state=TrialState.FAIL)
-                    print(f"[optuna] trial {trial.number}: no finite {self.objective!r} in "
-                          f"the job's metrics ({', '.join(sorted(value)) or 'none'})")
+                    print(
+                        f"[optuna] trial {trial.number}: no finite {self.objective!r} in "
+                        f"the job's metrics ({', '.join(sorted(value)) or 'none'})"
+                    )
                 else:
                     study.tell(trial, float(value[self.objective]))
         return study
@@ -209,28 +248,46 @@ def write_results(study, sweep_dir: Path, driver: StudyDriver) -> None:
     sweep_dir.mkdir(parents=True, exist_ok=True)
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     summary: dict[str, Any] = {
-        "study_name": study.study_name, "storage": driver.storage,
-        "direction": driver.direction, "objective": driver.objective,
+        "study_name": study.study_name,
+        "storage": driver.storage,
+        "direction": driver.direction,
+        "objective": driver.objective,
         "n_trials": len(study.trials),
-        "states": {s.name.lower(): len(study.get_trials(deepcopy=False, states=(s,)))
-                   for s in TrialState},
+        "states": {
+            s.name.lower(): len(study.get_trials(deepcopy=False, states=(s,))) for s in TrialState
+        },
     }
     if done:
         best = study.best_trial
-        summary.update(best_value=best.value, best_params=best.params, best_trial=best.number,
-                       best_job_dir=best.user_attrs.get("job_dir"))
+        summary.update(
+            best_value=best.value,
+            best_params=best.params,
+            best_trial=best.number,
+            best_job_dir=best.user_attrs.get("job_dir"),
+        )
     atomic_write_text(sweep_dir / "optimization_results.yaml", OmegaConf.to_yaml(summary))
     names = sorted({k for t in study.trials for k in t.params})
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["number", "state", "value", *names, "last_step", "seconds", "job_dir"])
     for t in study.trials:
-        seconds = ((t.datetime_complete - t.datetime_start).total_seconds()
-                   if t.datetime_complete and t.datetime_start else "")
+        seconds = (
+            (t.datetime_complete - t.datetime_start).total_seconds()
+            if t.datetime_complete and t.datetime_start
+            else ""
+        )
         last = max(t.intermediate_values) if t.intermediate_values else ""
-        w.writerow([t.number, t.state.name.lower(), "" if t.value is None else t.value,
-                    *[t.params.get(k, "") for k in names], last, seconds,
-                    t.user_attrs.get("job_dir", "")])
+        w.writerow(
+            [
+                t.number,
+                t.state.name.lower(),
+                "" if t.value is None else t.value,
+                *[t.params.get(k, "") for k in names],
+                last,
+                seconds,
+                t.user_attrs.get("job_dir", ""),
+            ]
+        )
     atomic_write_text(sweep_dir / "history.csv", buf.getvalue())
     print(f"[optuna] {summary['states']} -> {sweep_dir / 'optimization_results.yaml'}")
 
@@ -256,8 +313,10 @@ class PruningCallback(L.Callback):
                 self.trial.report(float(value), step=int(trainer.global_step))
                 prune = self.trial.should_prune()
                 if prune:
-                    print(f"[optuna] trial pruned at step {trainer.global_step} "
-                          f"({self.monitor} = {float(value):.4f})")
+                    print(
+                        f"[optuna] trial pruned at step {trainer.global_step} "
+                        f"({self.monitor} = {float(value):.4f})"
+                    )
         if trainer.strategy.broadcast(prune, src=0):
             self.pruned_at = int(trainer.global_step)
             trainer.should_stop = True
@@ -269,6 +328,9 @@ def job_pruning_callback(trial_id: int) -> PruningCallback:
     from hydra.core.hydra_config import HydraConfig
 
     sweeper = HydraConfig.get().sweeper
-    study = optuna.load_study(study_name=sweeper.study_name, storage=sweeper.storage,
-                              pruner=_instantiate(sweeper.get("pruner")))
+    study = optuna.load_study(
+        study_name=sweeper.study_name,
+        storage=sweeper.storage,
+        pruner=_instantiate(sweeper.get("pruner")),
+    )
     return PruningCallback(study, int(trial_id), str(sweeper.get("prune_on", "val/loss")))

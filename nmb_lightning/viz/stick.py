@@ -37,8 +37,14 @@ def _camera(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
     return np.stack([right, up])  # (2, 3): screen x, screen y
 
 
-def _draw_panel(draw: ImageDraw.ImageDraw, box: tuple[int, int, int, int], panel: Panel,
-                frame: int, proj: np.ndarray, scale: float) -> None:
+def _draw_panel(
+    draw: ImageDraw.ImageDraw,
+    box: tuple[int, int, int, int],
+    panel: Panel,
+    frame: int,
+    proj: np.ndarray,
+    scale: float,
+) -> None:
     x0, y0, x1, y1 = box
     f = min(frame, len(panel.positions) - 1)
     pos = panel.positions[f]
@@ -78,8 +84,13 @@ def _draw_panel(draw: ImageDraw.ImageDraw, box: tuple[int, int, int, int], panel
     draw.rectangle([x0, y0, x1 - 1, y1 - 1], outline=BONE_HIGHLIGHT if hl else GRID, width=2)
 
 
-def render_frames(panels: list[Panel], size: int = 320, azimuth_deg: float = 35.0,
-                  elevation_deg: float = 15.0, stride: int = 1) -> list[Image.Image]:
+def render_frames(
+    panels: list[Panel],
+    size: int = 320,
+    azimuth_deg: float = 35.0,
+    elevation_deg: float = 15.0,
+    stride: int = 1,
+) -> list[Image.Image]:
     """One image per frame (every ``stride``-th), panels side by side, a shared scale."""
     proj = _camera(azimuth_deg, elevation_deg)
     extent = max(float(np.ptp(p.positions[..., 1])) + 1e-6 for p in panels)
@@ -97,15 +108,27 @@ def render_frames(panels: list[Panel], size: int = 320, azimuth_deg: float = 35.
     return frames
 
 
-def save_animation(panels: list[Panel], path: str | Path, fps: float = 30.0, size: int = 320,
-                   stride: int = 1, mp4: bool = False) -> list[Path]:
+def save_animation(
+    panels: list[Panel],
+    path: str | Path,
+    fps: float = 30.0,
+    size: int = 320,
+    stride: int = 1,
+    mp4: bool = False,
+) -> list[Path]:
     """Write a GIF at ``path`` (and ``.mp4`` beside it when ``mp4`` and ffmpeg exist)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     frames = render_frames(panels, size, stride=stride)
     tmp = path.with_name(f".{path.name}.tmp")
-    frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
-                   duration=max(int(1000 * stride / fps), 20), loop=0)
+    frames[0].save(
+        tmp,
+        format="GIF",
+        save_all=True,
+        append_images=frames[1:],
+        duration=max(int(1000 * stride / fps), 20),
+        loop=0,
+    )
     tmp.replace(path)
     out = [path]
     ffmpeg = shutil.which("ffmpeg")
@@ -114,8 +137,23 @@ def save_animation(panels: list[Panel], path: str | Path, fps: float = 30.0, siz
             for i, fr in enumerate(frames):
                 fr.save(Path(d) / f"{i:05d}.png")
             mp4_path = path.with_suffix(".mp4")
-            subprocess.run([ffmpeg, "-y", "-loglevel", "error", "-framerate", str(fps / stride),
-                            "-i", str(Path(d) / "%05d.png"), "-pix_fmt", "yuv420p",
-                            "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(mp4_path)], check=True)
+            subprocess.run(
+                [
+                    ffmpeg,
+                    "-y",
+                    "-loglevel",
+                    "error",
+                    "-framerate",
+                    str(fps / stride),
+                    "-i",
+                    str(Path(d) / "%05d.png"),
+                    "-pix_fmt",
+                    "yuv420p",
+                    "-vf",
+                    "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                    str(mp4_path),
+                ],
+                check=True,
+            )
             out.append(mp4_path)
     return out

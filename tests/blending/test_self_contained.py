@@ -38,8 +38,14 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
     unseen = _renamed_skeleton(files / "__Run.bvh", tmp_path / "user" / "Other" / "run.bvh")
     walk, run = str(files / "__Walk.bvh"), str(files / "__Run.bvh")
 
-    with_cache = blend_clips(load_checkpoint(ckpt), walk, run, tmp_path / "a",
-                             side_cache_root=tmp_path / "side_a", **FAST)
+    with_cache = blend_clips(
+        load_checkpoint(ckpt),
+        walk,
+        run,
+        tmp_path / "a",
+        side_cache_root=tmp_path / "side_a",
+        **FAST,
+    )
     shared = tmp_path / "shared" / "model.ckpt"  # only the checkpoint travels
     shared.parent.mkdir()
     shutil.copyfile(ckpt, shared)
@@ -47,24 +53,32 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
 
     model = load_checkpoint(shared)
     assert "Wolf" in model.config.characters
-    alone = blend_clips(model, walk, run, tmp_path / "b", side_cache_root=tmp_path / "side_b",
-                        **FAST)
+    alone = blend_clips(
+        model, walk, run, tmp_path / "b", side_cache_root=tmp_path / "side_b", **FAST
+    )
     # the training normalisation came with the checkpoint: the same blend, bit for bit
     np.testing.assert_array_equal(alone.ref.character.mean, model.config.characters["Wolf"].mean)
     np.testing.assert_array_equal(alone.ref.character.mean, with_cache.ref.character.mean)
     np.testing.assert_array_equal(alone.result.features, with_cache.result.features)
     assert load_bvh(tmp_path / "b" / "blend.bvh").n_frames == alone.result.timeline.n_out
 
-    cross = blend_clips(model, walk, str(unseen), tmp_path / "c",
-                        side_cache_root=tmp_path / "side_b", **FAST)
+    cross = blend_clips(
+        model, walk, str(unseen), tmp_path / "c", side_cache_root=tmp_path / "side_b", **FAST
+    )
     assert cross.result.timeline.mode == "cross"
     assert cross.tgt.character.record.joint_names[0].startswith("Unseen_")
     assert load_bvh(tmp_path / "c" / "blend.bvh").n_joints == alone.ref.character.n_joints
 
     # a cached clip needs the cache: one clear message, naming the override
     with pytest.raises(SubjectError, match="no dataset cache is at hand.*cache_dir="):
-        blend_clips(model, "Wolf/Wolf___Walk_0", run, tmp_path / "d",
-                    side_cache_root=tmp_path / "side_b", **FAST)
+        blend_clips(
+            model,
+            "Wolf/Wolf___Walk_0",
+            run,
+            tmp_path / "d",
+            side_cache_root=tmp_path / "side_b",
+            **FAST,
+        )
     with pytest.raises(CheckpointError, match="training cache .* is not on this machine"):
         model.open_cache(required=True)
 
@@ -72,10 +86,24 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     env = {**os.environ, "NMB_DATA_DIR": str(tmp_path / "mine"), "WANDB_MODE": "offline"}
-    res = subprocess.run([sys.executable, "-m", "nmb_lightning.blend", f"ckpt_path={shared}",
-                          f"ref={walk}", f"tgt={unseen}", "steps=2", "gif=false",
-                          f"hydra.run.dir={empty / 'out'}"], cwd=empty, env=env,
-                         capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.blend",
+            f"ckpt_path={shared}",
+            f"ref={walk}",
+            f"tgt={unseen}",
+            "steps=2",
+            "gif=false",
+            f"hydra.run.dir={empty / 'out'}",
+        ],
+        cwd=empty,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     assert (empty / "out" / "blend.bvh").exists()
     assert (tmp_path / "mine" / "cache" / "adhoc").is_dir()  # prepared files went there

@@ -65,8 +65,11 @@ def _rot(n, seed=0):
     g = torch.Generator().manual_seed(seed)
     import roma
 
-    return roma.random_rotmat(n, dtype=torch.float64, device="cpu") if False else \
-        roma.rotvec_to_rotmat(torch.randn(n, 3, generator=g, dtype=torch.float64))
+    return (
+        roma.random_rotmat(n, dtype=torch.float64, device="cpu")
+        if False
+        else roma.rotvec_to_rotmat(torch.randn(n, 3, generator=g, dtype=torch.float64))
+    )
 
 
 def test_swing_and_kabsch_solve_exact_cases():
@@ -75,8 +78,9 @@ def test_swing_and_kabsch_solve_exact_cases():
     b = (r @ a[..., None])[..., 0]
     s = swing(a, b)
     assert torch.allclose((s @ a[..., None])[..., 0], b, atol=1e-9)
-    assert torch.allclose(s @ s.transpose(-1, -2), torch.eye(3, dtype=torch.float64).expand(
-        64, 3, 3), atol=1e-9)
+    assert torch.allclose(
+        s @ s.transpose(-1, -2), torch.eye(3, dtype=torch.float64).expand(64, 3, 3), atol=1e-9
+    )
     opp = swing(a, -a)
     assert torch.allclose((opp @ a[..., None])[..., 0], -a, atol=1e-9)
     pts = torch.randn(64, 4, 3, dtype=torch.float64)
@@ -107,8 +111,20 @@ def test_reconstruction_modes_recover_exact_features(zoo, name):
 def test_ik_from_random_init_and_with_noise():
     """Solved from noisy targets, the pose lands within the noise of the clean one."""
     parents = np.array([-1, 0, 1, 2, 0, 4, 5, 0, 7])
-    offsets = np.array([[0, 1, 0], [0, 0.3, 0], [0, 0.3, 0], [0, 0.2, 0], [0.2, -0.1, 0],
-                        [0, -0.4, 0], [0, -0.4, 0.1], [-0.2, -0.1, 0], [0, -0.4, 0]], float)
+    offsets = np.array(
+        [
+            [0, 1, 0],
+            [0, 0.3, 0],
+            [0, 0.3, 0],
+            [0, 0.2, 0],
+            [0.2, -0.1, 0],
+            [0, -0.4, 0],
+            [0, -0.4, 0.1],
+            [-0.2, -0.1, 0],
+            [0, -0.4, 0],
+        ],
+        float,
+    )
     local = _rot(20 * 9, seed=3).reshape(20, 9, 3, 3) * 1.0
     from nmb_lightning.motion import forward_kinematics
 
@@ -146,6 +162,8 @@ def test_committed_groundtruth_report_rebuilds_from_its_records():
     from nmb_lightning.blending.groundtruth import markdown
 
     root = Path(__file__).resolve().parents[2] / "reports"
-    records = [json.loads((root / "blend_groundtruth" / f"{n}.json").read_text())
-               for n in ("gt100", "gt20_ddim", "gt20_even")]
+    records = [
+        json.loads((root / "blend_groundtruth" / f"{n}.json").read_text())
+        for n in ("gt100", "gt20_ddim", "gt20_even")
+    ]
     assert markdown(records) + "\n" == (root / "blend_groundtruth.md").read_text()

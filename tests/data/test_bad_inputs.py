@@ -57,8 +57,9 @@ def test_api_answers_valid_but_unusable_files_clearly(name, tmp_path):
 
 
 def _run(module: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=REPO, capture_output=True, text=True, timeout=600
+    )
 
 
 def _one_line_error(res: subprocess.CompletedProcess, needle: str) -> None:
@@ -75,18 +76,34 @@ def test_preprocess_cli_on_folders_of_bad_files(tmp_path):
         d.mkdir(parents=True)
         shutil.copy(BAD / name, d / name)
     # every character has only a broken file: nothing to build, said in one line
-    res = _run("nmb_lightning.preprocess", f"raw_dir={raw}", f"out_dir={tmp_path / 'c'}",
-               "embedder=zeros")
+    res = _run(
+        "nmb_lightning.preprocess", f"raw_dir={raw}", f"out_dir={tmp_path / 'c'}", "embedder=zeros"
+    )
     _one_line_error(res, "no usable")
-    strict = _run("nmb_lightning.preprocess", f"raw_dir={raw}", f"out_dir={tmp_path / 'c2'}",
-                  "embedder=zeros", "strict=true")
+    strict = _run(
+        "nmb_lightning.preprocess",
+        f"raw_dir={raw}",
+        f"out_dir={tmp_path / 'c2'}",
+        "embedder=zeros",
+        "strict=true",
+    )
     _one_line_error(strict, ".bvh")
     assert not (tmp_path / "c2" / "manifest.json").exists()  # nothing half-written
 
 
-@pytest.mark.parametrize("name", ["garbage.bvh", "truncated_in_root.bvh", "nan_values.bvh",
-                                  "directory.bvh", "one_frame.bvh", "joints_200.bvh",
-                                  "shorter_than_overlap.bvh", "one_joint.bvh"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "garbage.bvh",
+        "truncated_in_root.bvh",
+        "nan_values.bvh",
+        "directory.bvh",
+        "one_frame.bvh",
+        "joints_200.bvh",
+        "shorter_than_overlap.bvh",
+        "one_joint.bvh",
+    ],
+)
 def test_blend_cli_refuses_bad_inputs(tiny_run, tmp_path, name):
     src = BAD / name
     target = tmp_path / "in" / name
@@ -95,17 +112,46 @@ def test_blend_cli_refuses_bad_inputs(tiny_run, tmp_path, name):
         shutil.copytree(src, target)
     else:
         shutil.copy(src, target)
-    res = _run("nmb_lightning.blend", f"ckpt_path={tiny_run['ckpt']}", f"ref={target}",
-               "tgt=Wolf/Wolf___Run_0", "steps=2", "gif=false", f"hydra.run.dir={tmp_path / 'o'}")
+    res = _run(
+        "nmb_lightning.blend",
+        f"ckpt_path={tiny_run['ckpt']}",
+        f"ref={target}",
+        "tgt=Wolf/Wolf___Run_0",
+        "steps=2",
+        "gif=false",
+        f"hydra.run.dir={tmp_path / 'o'}",
+    )
     _one_line_error(res, name)
 
 
 def test_evaluate_cli_bad_configs(tiny_run, tmp_path):
-    _one_line_error(_run("nmb_lightning.evaluate", f"ckpt_path={tmp_path / 'none.ckpt'}",
-                         f"hydra.run.dir={tmp_path / 'a'}"), "no such checkpoint")
-    _one_line_error(_run("nmb_lightning.evaluate", f"ckpt_path={tiny_run['ckpt']}",
-                         "overlap=500", "settings=[in_skel]", "pairs.limit=1", "probes=false",
-                         "groundtruth=false", f"hydra.run.dir={tmp_path / 'b'}"), "overlap 500")
-    _one_line_error(_run("nmb_lightning.evaluate", f"ckpt_path={tiny_run['ckpt']}",
-                         "pairs.category=swim_all", f"hydra.run.dir={tmp_path / 'c'}"),
-                    "unknown category 'swim'")
+    _one_line_error(
+        _run(
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tmp_path / 'none.ckpt'}",
+            f"hydra.run.dir={tmp_path / 'a'}",
+        ),
+        "no such checkpoint",
+    )
+    _one_line_error(
+        _run(
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tiny_run['ckpt']}",
+            "overlap=500",
+            "settings=[in_skel]",
+            "pairs.limit=1",
+            "probes=false",
+            "groundtruth=false",
+            f"hydra.run.dir={tmp_path / 'b'}",
+        ),
+        "overlap 500",
+    )
+    _one_line_error(
+        _run(
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tiny_run['ckpt']}",
+            "pairs.category=swim_all",
+            f"hydra.run.dir={tmp_path / 'c'}",
+        ),
+        "unknown category 'swim'",
+    )

@@ -20,8 +20,9 @@ from nmb_lightning.motion import Skeleton
 
 @pytest.fixture(scope="module")
 def datamodule(zoo_cache):
-    dm = MotionDataModule(raw_dir=None, cache_dir=str(zoo_cache), embedder="zeros", batch_size=6,
-                          seed=3)
+    dm = MotionDataModule(
+        raw_dir=None, cache_dir=str(zoo_cache), embedder="zeros", batch_size=6, seed=3
+    )
     dm.setup()
     return dm
 
@@ -84,16 +85,24 @@ def test_pooled_stats():
 
 
 def _sample(parents, t=6):
-    skel = Skeleton([str(i) for i in range(len(parents))], np.array(parents),
-                    np.ones((len(parents), 3)))
+    skel = Skeleton(
+        [str(i) for i in range(len(parents))], np.array(parents), np.ones((len(parents), 3))
+    )
     n = len(parents)
     rng = np.random.default_rng(1)
     motion = rng.normal(size=(t, n, 13))
     motion[..., 12] = 0
-    return {"motion": motion, "rest": rng.normal(size=(n, 13)), "names": rng.normal(size=(n, 8)),
-            "mean": rng.normal(size=(n, 13)), "std": rng.uniform(1, 2, size=(n, 13)),
-            "parents": skel.parents, "relations": skel.relations(),
-            "distances": skel.distances(), "chains": skel.kinematic_chains()}
+    return {
+        "motion": motion,
+        "rest": rng.normal(size=(n, 13)),
+        "names": rng.normal(size=(n, 8)),
+        "mean": rng.normal(size=(n, 13)),
+        "std": rng.uniform(1, 2, size=(n, 13)),
+        "parents": skel.parents,
+        "relations": skel.relations(),
+        "distances": skel.distances(),
+        "chains": skel.kinematic_chains(),
+    }
 
 
 def test_remove_joints_keeps_a_valid_tree():
@@ -116,14 +125,17 @@ def test_remove_joints_keeps_a_valid_tree():
 def test_add_joint_splits_a_bone():
     s = _sample([-1, 0, 1, 2, 3])
     out = add_joint(s, np.random.default_rng(0))
-    assert out["parents"].tolist() in ([-1, 0, 1, 2, 3, 4], )
-    j = int(np.flatnonzero([not np.allclose(out["rest"][k], s["rest"][min(k, 4)])
-                            for k in range(6)])[0])
+    assert out["parents"].tolist() in ([-1, 0, 1, 2, 3, 4],)
+    j = int(
+        np.flatnonzero([not np.allclose(out["rest"][k], s["rest"][min(k, 4)]) for k in range(6)])[0]
+    )
     np.testing.assert_allclose(out["motion"][:, j, 3:9], s["motion"][:, j, 3:9])
-    np.testing.assert_allclose(out["motion"][:, j + 1, 3:9],
-                               np.broadcast_to([1, 0, 0, 0, 1, 0], (6, 6)))
-    np.testing.assert_allclose(out["motion"][:, j, :3],
-                               0.5 * (s["motion"][:, j, :3] + s["motion"][:, j - 1, :3]))
+    np.testing.assert_allclose(
+        out["motion"][:, j + 1, 3:9], np.broadcast_to([1, 0, 0, 0, 1, 0], (6, 6))
+    )
+    np.testing.assert_allclose(
+        out["motion"][:, j, :3], 0.5 * (s["motion"][:, j, :3] + s["motion"][:, j - 1, :3])
+    )
     np.testing.assert_allclose(out["std"][j], s["std"][j])
 
 
@@ -140,8 +152,7 @@ def test_balanced_sampler_weights_characters_equally():
 
 
 def test_split_is_by_clip_and_keeps_every_character():
-    clips = [ClipRef(c, f"{c}_{k}", 50) for c in "ABC" for k in range({"A": 10, "B": 3,
-                                                                         "C": 1}[c])]
+    clips = [ClipRef(c, f"{c}_{k}", 50) for c in "ABC" for k in range({"A": 10, "B": 3, "C": 1}[c])]
     train, val = split_clips(clips, 0.2, seed=0)
     assert {c.character for c in train} == {"A", "B", "C"}
     assert len(val) == 3 and not set(train) & set(val)

@@ -107,11 +107,22 @@ def test_malformed_files_are_skipped_and_listed(shared_data, tmp_path):
 
 
 def _cli(args, env=None, check=True, kill_after_writes: int = 0):
-    env = {**os.environ, "NMB_DATA_DIR": str(env.pop("data")) if env and "data" in env else
-           os.environ.get("NMB_DATA_DIR", "/tmp"), **(env or {})}
+    env = {
+        **os.environ,
+        "NMB_DATA_DIR": str(env.pop("data"))
+        if env and "data" in env
+        else os.environ.get("NMB_DATA_DIR", "/tmp"),
+        **(env or {}),
+    }
     runner = ["tests.kill", "writes", str(kill_after_writes)] if kill_after_writes else []
-    res = subprocess.run([sys.executable, "-m", *runner, "nmb_lightning.preprocess", *args],
-                         cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", *runner, "nmb_lightning.preprocess", *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     if check:
         assert res.returncode == 0, res.stderr
     return res
@@ -120,8 +131,13 @@ def _cli(args, env=None, check=True, kill_after_writes: int = 0):
 @pytest.mark.parametrize("kill_after", [1, 4, 9])
 def test_killed_run_resumes_to_identical_cache(shared_data, tmp_path, truebones_cache, kill_after):
     out = tmp_path / "cache"
-    args = [f"raw_dir={shared_data / 'truebones'}", f"out_dir={out}", "embedder=zeros",
-            "workers=1", "progress=false"]
+    args = [
+        f"raw_dir={shared_data / 'truebones'}",
+        f"out_dir={out}",
+        "embedder=zeros",
+        "workers=1",
+        "progress=false",
+    ]
     killed = _cli(args, check=False, kill_after_writes=kill_after)
     assert killed.returncode == -9  # SIGKILL mid-run
     with pytest.raises(CacheError):
@@ -133,12 +149,13 @@ def test_killed_run_resumes_to_identical_cache(shared_data, tmp_path, truebones_
 
 
 def test_cli_reports_user_errors_in_one_line(tmp_path):
-    res = _cli([f"raw_dir={tmp_path / 'missing'}", f"out_dir={tmp_path / 'c'}",
-                "embedder=zeros"], check=False)
+    res = _cli(
+        [f"raw_dir={tmp_path / 'missing'}", f"out_dir={tmp_path / 'c'}", "embedder=zeros"],
+        check=False,
+    )
     assert res.returncode == 2
     assert res.stderr.strip().count("\n") == 0 and "no such folder" in res.stderr
-    res = _cli([f"raw_dir={tmp_path}", f"out_dir={tmp_path / 'c'}", "subset=fishes"],
-               check=False)
+    res = _cli([f"raw_dir={tmp_path}", f"out_dir={tmp_path / 'c'}", "subset=fishes"], check=False)
     assert res.returncode == 2 and "unknown subset 'fishes'" in res.stderr
 
 
@@ -147,8 +164,13 @@ def test_unseen_single_character_folder(shared_data, tmp_path):
     raw.mkdir()
     for f in ("dataset-1_walk_normal_002.bvh", "dataset-1_run_normal_001.bvh"):
         shutil.copy(shared_data / "humanoid" / f, raw / f)
-    summary = preprocess(raw, tmp_path / "cache", embedder="zeros", progress=False,
-                         face_joints=["UpperLeg_R", "UpperLeg_L", "UpperArm_R", "UpperArm_L"])
+    summary = preprocess(
+        raw,
+        tmp_path / "cache",
+        embedder="zeros",
+        progress=False,
+        face_joints=["UpperLeg_R", "UpperLeg_L", "UpperArm_R", "UpperArm_L"],
+    )
     assert [r.status for r in summary.results] == ["done"]
     rec = open_cache(tmp_path / "cache").characters["Human"]
     assert rec.n_joints == 27 and len(rec.clips) == 2
@@ -173,16 +195,26 @@ def test_anytop_import(shared_data, truebones_cache, tmp_path):
     (src / "motions").mkdir(parents=True)
     ref = np.load(shared_data / "anytop_processed/Scorpion___SlowForward_837.npy")
     np.save(src / "motions/Scorpion___SlowForward_837.npy", ref)
-    cond = {"Scorpion": {
-        "tpos_first_frame": a["rest_features"], "joint_relations": a["relations"],
-        "joints_graph_dist": a["distances"], "object_type": "Scorpion", "parents": a["parents"],
-        "offsets": a["offsets"], "joints_names": rec.joint_names,
-        "kinematic_chains": rec.kinematic_chains, "mean": a["mean"], "std": a["std"]}}
+    cond = {
+        "Scorpion": {
+            "tpos_first_frame": a["rest_features"],
+            "joint_relations": a["relations"],
+            "joints_graph_dist": a["distances"],
+            "object_type": "Scorpion",
+            "parents": a["parents"],
+            "offsets": a["offsets"],
+            "joints_names": rec.joint_names,
+            "kinematic_chains": rec.kinematic_chains,
+            "mean": a["mean"],
+            "std": a["std"],
+        }
+    }
     np.save(src / "cond.npy", cond, allow_pickle=True)
     from nmb_lightning.data.anytop import import_anytop
 
     import_anytop(src, tmp_path / "cache", embedder="zeros")
     cache = open_cache(tmp_path / "cache")
-    np.testing.assert_allclose(cache.load_clip("Scorpion", "Scorpion___SlowForward_837"), ref,
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        cache.load_clip("Scorpion", "Scorpion___SlowForward_837"), ref, atol=1e-6
+    )
     assert cache.characters["Scorpion"].face_joints == [58, 29, 20, 25]

@@ -13,8 +13,9 @@ def test_zoo_generates_preprocesses_and_loads(tmp_path):
     marker = (raw / "zoo.json").stat().st_mtime_ns
     assert ensure_zoo(tmp_path, seed=0) == raw  # generated on first use only
     assert (raw / "zoo.json").stat().st_mtime_ns == marker
-    dm = MotionDataModule(raw_dir="zoo", data_dir=str(tmp_path), embedder="zeros", batch_size=8,
-                          bucket=True)
+    dm = MotionDataModule(
+        raw_dir="zoo", data_dir=str(tmp_path), embedder="zeros", batch_size=8, bucket=True
+    )
     dm.prepare_data()
     dm.setup()
     cache = dm.cache

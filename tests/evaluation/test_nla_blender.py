@@ -13,8 +13,9 @@ from nmb_lightning.motion.reconstruct import positions_of
 
 from ..conftest import requires_shared
 
-pytestmark = pytest.mark.skipif(blender_executable() is None,
-                                reason="blender is not installed (apt-get install blender)")
+pytestmark = pytest.mark.skipif(
+    blender_executable() is None, reason="blender is not installed (apt-get install blender)"
+)
 
 
 def _compare(a, b, overlap: int, schedule: Schedule) -> tuple[float, float]:
@@ -43,8 +44,11 @@ def test_numpy_crossfade_matches_blender_on_the_zoo(tmp_path):
     from nmb_lightning.motion.synthetic import generate_zoo
 
     generate_zoo(tmp_path, seed=0, frames_scale=0.3)
-    ch = Character.from_rest_clip(read_clip(tmp_path / "Boa" / "Boa_TPOSE.bvh"), "Boa",
-                                  face_tables=(str(tmp_path / "face_joints.tsv"),))
+    ch = Character.from_rest_clip(
+        read_clip(tmp_path / "Boa" / "Boa_TPOSE.bvh"),
+        "Boa",
+        face_tables=(str(tmp_path / "face_joints.tsv"),),
+    )
     a = ch.canonical(read_clip(tmp_path / "Boa" / "__Walk.bvh"))
     b = ch.canonical(read_clip(tmp_path / "Boa" / "__Idle.bvh"))
     err, _ = _compare(a, b, 20, Schedule("linear"))

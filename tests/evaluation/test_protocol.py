@@ -39,8 +39,11 @@ def test_pairs_are_deterministic_and_round_trip(tiny_model, tmp_path):
 
 def test_crossfade_keeps_the_pure_zones(tiny_model):
     cache = tiny_model.open_cache(required=True)
-    ev = Evaluator(__import__("nmb_lightning.blending", fromlist=["make_engine"]).make_engine(
-        tiny_model), cache, EvalConfig(steps=2))
+    ev = Evaluator(
+        __import__("nmb_lightning.blending", fromlist=["make_engine"]).make_engine(tiny_model),
+        cache,
+        EvalConfig(steps=2),
+    )
     ref, tgt = ev.subject("Wolf/Wolf___Walk_0"), ev.subject("Wolf/Wolf___Run_0")
     tl = Timeline(ref.n_frames, tgt.n_frames, 30, "in_skel")
     alpha = tl.alpha(Schedule("linear"))
@@ -53,20 +56,39 @@ def test_crossfade_keeps_the_pure_zones(tiny_model):
         np.testing.assert_allclose(pos[:s], positions_from_features(ref.features)[:s], atol=1e-5)
         t_pos = positions_from_features(tgt.features)
         rel = lambda p: p - p[:, :1]  # noqa: E731  (the root trajectory is lerped, not aligned)
-        np.testing.assert_allclose(rel(pos[e:]), rel(t_pos[e - s:]), atol=1e-5)
+        np.testing.assert_allclose(rel(pos[e:]), rel(t_pos[e - s :]), atol=1e-5)
 
 
 def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     out = tmp_path / "eval"
-    res = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
-                          f"ckpt_path={tiny_run['ckpt']}", "steps=2", "repetitions=2",
-                          "pairs.n_per_skel=1", "pairs.limit=2", f"hydra.run.dir={out}"],
-                         cwd=REPO, capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tiny_run['ckpt']}",
+            "steps=2",
+            "repetitions=2",
+            "pairs.n_per_skel=1",
+            "pairs.limit=2",
+            f"hydra.run.dir={out}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "metrics.json").read_text())
     rows = {(r["setting"], r["method"]) for r in rec["results"]}
-    assert {("in_skel", "ours_ddim"), ("in_skel", "nla_euler"), ("in_skel", "gt"),
-            ("cross", "ours_ddim"), ("cross", "ours_ddpm"), ("retarget", "ours_ddpm")} <= rows
+    assert {
+        ("in_skel", "ours_ddim"),
+        ("in_skel", "nla_euler"),
+        ("in_skel", "gt"),
+        ("cross", "ours_ddim"),
+        ("cross", "ours_ddpm"),
+        ("retarget", "ours_ddpm"),
+    } <= rows
     gt = next(r for r in rec["results"] if r["method"] == "gt")["metrics"]
     assert gt["proximity"]["mean"] < 1e-9  # a real window of a pool clip: its own neighbour
     jr = gt["jerk_ratio"]
@@ -76,27 +98,54 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
         assert r["pairs"] == 2 and np.isfinite(m["fid"]["mean"]) and m["fid"]["n"] == 2
         assert np.isfinite(m["jerk_ratio"]["mean"]) and m["proximity"]["mean"] >= 0
         assert r["per_character"]
-    n_samples = {r["method"]: r["metrics"]["jerk_ratio"]["n"] for r in rec["results"]
-                 if r["setting"] == "cross"}
+    n_samples = {
+        r["method"]: r["metrics"]["jerk_ratio"]["n"]
+        for r in rec["results"]
+        if r["setting"] == "cross"
+    }
     assert n_samples["ours_ddpm"] == 4  # 2 pairs x 2 repetitions, each scored
     assert (out / "pairs" / "in_skel" / "ref.txt").exists()
     assert "| in_skel | ours_ddim | 2 |" in res.stdout
-    bad = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
-                          f"ckpt_path={tiny_run['ckpt']}", "settings=[blend]",
-                          f"hydra.run.dir={tmp_path / 'bad'}"], cwd=REPO, capture_output=True,
-                         text=True, timeout=300)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tiny_run['ckpt']}",
+            "settings=[blend]",
+            f"hydra.run.dir={tmp_path / 'bad'}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode == 2 and "unknown setting 'blend'" in bad.stderr
 
 
 def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
     out = tmp_path / "eval"
-    res = subprocess.run([sys.executable, "-m", "nmb_lightning.evaluate",
-                          f"ckpt_path={tiny_run['ckpt']}", f"anytop_ckpt={tiny_anytop}",
-                          "settings=[in_skel]", "methods=[ours_ddim,anytop]", "steps=2",
-                          "metric_source=features",
-                          "pairs.n_per_skel=1", "pairs.limit=2", "groundtruth=false",
-                          f"hydra.run.dir={out}"], cwd=REPO, capture_output=True, text=True,
-                         timeout=900)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluate",
+            f"ckpt_path={tiny_run['ckpt']}",
+            f"anytop_ckpt={tiny_anytop}",
+            "settings=[in_skel]",
+            "methods=[ours_ddim,anytop]",
+            "steps=2",
+            "metric_source=features",
+            "pairs.n_per_skel=1",
+            "pairs.limit=2",
+            "groundtruth=false",
+            f"hydra.run.dir={out}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "metrics.json").read_text())
     assert [r["method"] for r in rec["results"]] == ["ours_ddim", "anytop"]
@@ -121,10 +170,18 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
     torch.manual_seed(123)
     other = BlendEngine(build_model(**tiny_model.config.net))
     pairs = [("Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0")]
-    own = evaluate_pairs(Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2)),
-                         "in_skel", "nla_euler", pairs)["metrics"]
-    fixed = evaluate_pairs(Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2),
-                                     fid_engine=other), "in_skel", "nla_euler", pairs)["metrics"]
+    own = evaluate_pairs(
+        Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2)),
+        "in_skel",
+        "nla_euler",
+        pairs,
+    )["metrics"]
+    fixed = evaluate_pairs(
+        Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2), fid_engine=other),
+        "in_skel",
+        "nla_euler",
+        pairs,
+    )["metrics"]
     for key in ("proximity", "jerk_ratio", "intra_div_diff"):
         assert fixed[key]["mean"] == own[key]["mean"], key
     assert abs(fixed["fid"]["mean"] - own["fid"]["mean"]) > 1e-6

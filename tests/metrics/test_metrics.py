@@ -107,8 +107,10 @@ def _free_port() -> int:
 def _samples():
     rng = np.random.default_rng(3)
     pool = [np.cumsum(rng.normal(size=(50, 6)), 0) for _ in range(3)]
-    return [(np.cumsum(rng.normal(size=(30, 6)), 0), rng.normal(size=(30, 4)),
-             rng.normal(size=(60, 4))) for _ in range(6)], pool
+    return [
+        (np.cumsum(rng.normal(size=(30, 6)), 0), rng.normal(size=(30, 4)), rng.normal(size=(60, 4)))
+        for _ in range(6)
+    ], pool
 
 
 def _run(metrics, items, pool):
@@ -127,8 +129,7 @@ def _metrics():
 def _worker(rank, port, out):
     import torch.distributed as dist
 
-    dist.init_process_group("gloo", init_method=f"tcp://127.0.0.1:{port}", rank=rank,
-                            world_size=2)
+    dist.init_process_group("gloo", init_method=f"tcp://127.0.0.1:{port}", rank=rank, world_size=2)
     samples, pool = _samples()
     mine = [(k, s) for k, s in enumerate(samples) if k % 2 == rank]
     res = _run(_metrics(), mine, pool)

@@ -13,13 +13,23 @@ from nmb_lightning.motion.rotations import matrix_to_6d, sixd_to_matrix
 
 def _is_rotation(m: np.ndarray) -> bool:
     eye = np.broadcast_to(np.eye(3), m.shape)
-    return bool(np.allclose(np.swapaxes(m, -1, -2) @ m, eye, atol=1e-6) and
-                np.allclose(np.linalg.det(m), 1.0, atol=1e-6))
+    return bool(
+        np.allclose(np.swapaxes(m, -1, -2) @ m, eye, atol=1e-6)
+        and np.allclose(np.linalg.det(m), 1.0, atol=1e-6)
+    )
 
 
 def test_gram_schmidt_at_degenerate_inputs():
-    bad = np.array([[0, 0, 0, 0, 0, 0], [1, 0, 0, 2, 0, 0], [np.nan, 1, 0, 0, 1, 0],
-                    [0, 0, 0, 0, 1, 0], [1, 2, 3, np.inf, 0, 0]], dtype=float)
+    bad = np.array(
+        [
+            [0, 0, 0, 0, 0, 0],
+            [1, 0, 0, 2, 0, 0],
+            [np.nan, 1, 0, 0, 1, 0],
+            [0, 0, 0, 0, 1, 0],
+            [1, 2, 3, np.inf, 0, 0],
+        ],
+        dtype=float,
+    )
     m = sixd_to_matrix(bad)
     assert np.isfinite(m).all() and _is_rotation(m)
     good = np.random.default_rng(0).normal(size=(20, 6))

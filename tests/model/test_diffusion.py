@@ -24,8 +24,7 @@ def dummy(x, t):
 
 @pytest.fixture
 def x():
-    return torch.randn(2, 5, 3, 13, generator=torch.Generator().manual_seed(0),
-                       dtype=torch.float64)
+    return torch.randn(2, 5, 3, 13, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
 
 
 def test_cosine_schedule_values():
@@ -51,7 +50,8 @@ def test_golden_loops(x):
     ddpm = ddpm_sample_loop(dummy, x, s, torch.Generator().manual_seed(1))
     assert ddpm.sum().item() == pytest.approx(0.39514756071270307)
     assert ddim_sample_loop(dummy, x, s.respaced(20, "even")).sum().item() == pytest.approx(
-        -8.240010121317413)
+        -8.240010121317413
+    )
     stoch = ddim_sample_loop(dummy, x, s, eta=1.0, generator=torch.Generator().manual_seed(2))
     assert stoch.sum().item() == pytest.approx(4.946678040735247)
 

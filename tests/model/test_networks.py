@@ -16,13 +16,18 @@ def _item(n_joints: int, n_frames: int, seed: int, dim: int = 16) -> dict:
     rng = np.random.default_rng(seed)
     parents = np.array([-1] + [int(rng.integers(0, j)) for j in range(1, n_joints)])
     skel = Skeleton([str(i) for i in range(n_joints)], parents, np.ones((n_joints, 3)))
-    return {"motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
-            "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
-            "names": rng.normal(size=(n_joints, dim)).astype(np.float32),
-            "mean": np.zeros((n_joints, 13), np.float32), "std": np.ones((n_joints, 13),
-                                                                            np.float32),
-            "relations": skel.relations(), "distances": skel.distances(), "crop_start": 3,
-            "character": f"c{seed}", "clip": f"c{seed}_0"}
+    return {
+        "motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
+        "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
+        "names": rng.normal(size=(n_joints, dim)).astype(np.float32),
+        "mean": np.zeros((n_joints, 13), np.float32),
+        "std": np.ones((n_joints, 13), np.float32),
+        "relations": skel.relations(),
+        "distances": skel.distances(),
+        "crop_start": 3,
+        "character": f"c{seed}",
+        "clip": f"c{seed}_0",
+    }
 
 
 @pytest.fixture(scope="module")
@@ -61,11 +66,20 @@ def test_semantic_code_matters(tiny):
     assert (out - other).abs().max() > 1e-3
 
 
-@pytest.mark.parametrize("options", [
-    dict(kind="anytop"), dict(modulation="after"), dict(bias_form="standard"),
-    dict(head_depth=0), dict(shared_tables=True), dict(ablation="wo_rot"),
-    dict(ablation="wo_vel", ablation_target="both"), dict(pool="virtual", virtual_joints=3),
-    dict(encoder_positions="local")])
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(kind="anytop"),
+        dict(modulation="after"),
+        dict(bias_form="standard"),
+        dict(head_depth=0),
+        dict(shared_tables=True),
+        dict(ablation="wo_rot"),
+        dict(ablation="wo_vel", ablation_target="both"),
+        dict(pool="virtual", virtual_joints=3),
+        dict(encoder_positions="local"),
+    ],
+)
 def test_variants_run(options):
     model = build_model(16, d=32, layers=1, heads=4, ffn=64, **options).eval()
     batch = collate_motion([_item(5, 8, 2)])
@@ -118,8 +132,10 @@ def test_ablation_removes_slots_from_the_encoder_input():
     moved = x.motion.clone()
     moved[..., [0, 1, 2, 9, 10, 11, 12]] += 5.0  # all but rotations: invisible to only_rot
     torch.testing.assert_close(m.encode(moved, cond), m.encode(x.motion, cond))
-    assert build_model(16, d=32, layers=1, ffn=64, ablation="only_vel").encoder.embed.joint \
-        .in_features == 3
+    assert (
+        build_model(16, d=32, layers=1, ffn=64, ablation="only_vel").encoder.embed.joint.in_features
+        == 3
+    )
     with pytest.raises(ValueError, match="unknown feature ablation"):
         build_model(16, ablation="wo_everything")
 

@@ -26,7 +26,8 @@ from tests.conftest import SHARED_DATA
 GOLDEN = SHARED_DATA / "reference"
 pytestmark = pytest.mark.skipif(
     not all((GOLDEN / f).is_file() for f in VARIANTS.values()),
-    reason=f"golden reference outputs are absent from {GOLDEN} (set NMB_SHARED_DATA)")
+    reason=f"golden reference outputs are absent from {GOLDEN} (set NMB_SHARED_DATA)",
+)
 
 
 @pytest.fixture(scope="module", params=list(VARIANTS))
@@ -40,16 +41,28 @@ def checks(golden) -> dict:
     return {c.name: c for c in run_checks(golden.path)}
 
 
-@pytest.mark.parametrize("name", [
-    "parameters (count difference)", "temporal mask (entries differing)",
-    "encoder codes, per sample", "decoder x̂0, per sample", "loss l_simple", "loss geodesic",
-    "loss total (λ_geo = 1)", "schedule, 100 steps", "schedule, 20 steps",
-    "20-step timestep map (entries differing)", "DDIM step (20 steps)",
-    "DDIM step (20 steps): model time step (entries differing)",
-    "DDIM inversion step (20 steps)",
-    "DDIM inversion step (20 steps): model time step (entries differing)",
-    "blend α (linear ramp)", "blend: mixed code from the reference's codes",
-    "blend: decoder on the mixed code"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "parameters (count difference)",
+        "temporal mask (entries differing)",
+        "encoder codes, per sample",
+        "decoder x̂0, per sample",
+        "loss l_simple",
+        "loss geodesic",
+        "loss total (λ_geo = 1)",
+        "schedule, 100 steps",
+        "schedule, 20 steps",
+        "20-step timestep map (entries differing)",
+        "DDIM step (20 steps)",
+        "DDIM step (20 steps): model time step (entries differing)",
+        "DDIM inversion step (20 steps)",
+        "DDIM inversion step (20 steps): model time step (entries differing)",
+        "blend α (linear ramp)",
+        "blend: mixed code from the reference's codes",
+        "blend: decoder on the mixed code",
+    ],
+)
 def test_matches_reference(checks, name):
     c = checks[name]
     assert c.tol is not None and c.error <= c.tol, f"{name}: {c.error:.3g} > {c.tol}"
@@ -59,9 +72,11 @@ def test_reference_batch_quirks_are_measured_not_copied(checks):
     # The reference couples the spatial mask across a mixed-skeleton batch and gives every
     # sample the first one's crop offset; we don't copy that, so its batched outputs differ
     # by far more than rounding while the per-sample ones agree to 1e-6 (checked above).
-    for name in ("encoder codes vs the reference's batched call",
-                 "decoder x̂0 vs the reference's batched call",
-                 "blend: control codes vs the reference's batched call"):
+    for name in (
+        "encoder codes vs the reference's batched call",
+        "decoder x̂0 vs the reference's batched call",
+        "blend: control codes vs the reference's batched call",
+    ):
         assert checks[name].tol is None and checks[name].error > 1e-3
 
 
@@ -81,7 +96,7 @@ def test_batch_composition_does_not_change_a_sample(golden):
             n_t, n_j = one.motion.shape[1:3]
             c1 = net.encode(one.motion, one.condition())
             torch.testing.assert_close(c1[0], codes[b, : n_t + 1], atol=2e-6, rtol=0)
-            x1 = net(x_t[b: b + 1, :n_t, :n_j], t[b: b + 1], one.condition(), c1)
+            x1 = net(x_t[b : b + 1, :n_t, :n_j], t[b : b + 1], one.condition(), c1)
             torch.testing.assert_close(x1[0], x0[b, :n_t, :n_j], atol=5e-6, rtol=0)
 
 
@@ -122,8 +137,11 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     src = tmp_path / "model000000100.pt"
     torch.save(dict(golden.state), src)
     out = tmp_path / "converted.ckpt"
-    r = subprocess.run([sys.executable, "-m", "nmb_lightning.model.reference", str(src),
-                        "--out", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.model.reference", str(src), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     loaded = load_checkpoint(out)
     want = golden.net()
@@ -135,16 +153,29 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     # a file that is not a state dict: one line, exit code 2, nothing written
     bad = tmp_path / "notes.pt"
     bad.write_text("not a checkpoint")
-    r = subprocess.run([sys.executable, "-m", "nmb_lightning.model.reference", str(bad),
-                        "--out", str(tmp_path / "x.ckpt")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.model.reference",
+            str(bad),
+            "--out",
+            str(tmp_path / "x.ckpt"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "notes.pt" in r.stderr
     assert not (tmp_path / "x.ckpt").exists()
 
 
 def test_conformance_cli_prints_the_table():
-    r = subprocess.run([sys.executable, "-m", "nmb_lightning.model.conformance"],
-                       capture_output=True, text=True,
-                       env={**__import__("os").environ, "NMB_SHARED_DATA": str(SHARED_DATA)})
+    r = subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.model.conformance"],
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "NMB_SHARED_DATA": str(SHARED_DATA)},
+    )
     assert r.returncode == 0, r.stderr
     assert "| decoder x̂0, per sample |" in r.stdout and "globpool" in r.stdout
 
@@ -154,6 +185,7 @@ def test_golden_inputs_use_our_conventions(golden):
     jm = golden.z["derived/j_mask_after_gather_vars"][:, 0, 0]
     batch = golden.batch(golden.samples())
     for b, n in enumerate(golden.n_joints):
-        np.testing.assert_array_equal(np.diag(jm[b])[: batch.joint_mask.shape[1]] > 0,
-                                      batch.joint_mask[b].numpy())
+        np.testing.assert_array_equal(
+            np.diag(jm[b])[: batch.joint_mask.shape[1]] > 0, batch.joint_mask[b].numpy()
+        )
         assert np.diag(jm[b])[n:].sum() == 0

@@ -10,8 +10,9 @@ from nmb_lightning.motion import Character, parse_bvh, read_clip, save_bvh
 
 from ..conftest import SMALL_BVH, requires_shared
 
-pytestmark = pytest.mark.skipif(blender_executable() is None,
-                                reason="blender is not installed (apt-get install blender)")
+pytestmark = pytest.mark.skipif(
+    blender_executable() is None, reason="blender is not installed (apt-get install blender)"
+)
 
 
 def _check(motion, path, frames):

@@ -32,8 +32,11 @@ def _scipy_fk(motion: Motion, values: np.ndarray) -> np.ndarray:
                 rot_cols.append(col)
             col += 1
         order = rotation_order(chans)
-        local = (Rotation.from_euler(order, values[:, rot_cols], degrees=True) if order
-                 else Rotation.identity(len(values)))
+        local = (
+            Rotation.from_euler(order, values[:, rot_cols], degrees=True)
+            if order
+            else Rotation.identity(len(values))
+        )
         p = motion.parents[j]
         if p < 0:
             glob_r.append(local)
@@ -47,7 +50,7 @@ def _scipy_fk(motion: Motion, values: np.ndarray) -> np.ndarray:
 def _raw_values(path) -> np.ndarray:
     lines = path.read_text().splitlines()
     k = next(i for i, ln in enumerate(lines) if ln.strip().lower().startswith("frame time"))
-    return np.loadtxt([ln for ln in lines[k + 1:] if ln.strip()], ndmin=2)
+    return np.loadtxt([ln for ln in lines[k + 1 :] if ln.strip()], ndmin=2)
 
 
 @requires_shared
@@ -56,8 +59,9 @@ def test_real_file_fk_matches_scipy(path):
     motion = load_bvh(path)
     values = _raw_values(path)
     assert motion.n_frames == len(values)
-    np.testing.assert_allclose(motion.global_positions(), _scipy_fk(motion, values),
-                               atol=1e-8, rtol=1e-9)
+    np.testing.assert_allclose(
+        motion.global_positions(), _scipy_fk(motion, values), atol=1e-8, rtol=1e-9
+    )
 
 
 @requires_shared
@@ -121,7 +125,8 @@ def test_whitespace_variants_parse_identically(small_bvh):
 def test_zero_end_site_dropped_and_any_channel_order(small_bvh):
     text = small_bvh.replace("OFFSET 0 -1 0", "OFFSET 0 0 0").replace(
         "CHANNELS 3 Xrotation Yrotation Zrotation",
-        "CHANNELS 6 Zrotation Yposition Xrotation Xposition Yrotation Zposition")
+        "CHANNELS 6 Zrotation Yposition Xrotation Xposition Yrotation Zposition",
+    )
     text = text.replace("10 20 30 5 5 5\n", "10 20 30 5 0.5 5 0.1 5 0.2\n")
     m = parse_bvh(text)
     assert m.names == ["Hips", "Spine", "Head", "Leg"]
@@ -147,50 +152,91 @@ def _bad_cases(t: str) -> list[tuple[str, str, str, int | None]]:
         ("empty", "", "file is empty", None),
         ("blank", "\n \n", "file is empty", None),
         ("no_hierarchy", t.replace("HIERARCHY", "HEIRARCHY"), "expected 'HIERARCHY'", 1),
-        ("truncated_hierarchy", t[: t.index("  JOINT Leg")] + t[hier_end:], "truncated hierarchy",
-         None),
+        (
+            "truncated_hierarchy",
+            t[: t.index("  JOINT Leg")] + t[hier_end:],
+            "truncated hierarchy",
+            None,
+        ),
         ("ends_in_hierarchy", t[: t.index("  JOINT Leg")], "ends inside", None),
         ("no_motion", t[:hier_end], "no MOTION", None),
         ("unbalanced", t.replace("}\nMOTION", "}\n}\nMOTION"), "unbalanced '}'", 25),
         ("bad_offset_number", t.replace("OFFSET 0.2 -1 0", "OFFSET 0.2 -1x 0"), "bad number", 17),
         ("offset_count", t.replace("OFFSET 0.2 -1 0", "OFFSET 0.2 -1"), "OFFSET needs 3", 17),
         ("nan_offset", t.replace("OFFSET 0.2 -1 0", "OFFSET nan -1 0"), "non-finite", 17),
-        ("unknown_channel", t.replace("Xrotation Yrotation Zrotation", "Xrotation Yrotation Wrot"),
-         "unknown channel name 'Wrot'", 18),
-        ("channel_count", t.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation"),
-         "declares 4 channels but names 3", 9),
-        ("dup_channel", t.replace("Xrotation Yrotation Zrotation", "Xrotation Xrotation Zrotation"),
-         "listed twice", 18),
-        ("value_count", t.replace("0 1.1 0 5 0 0 10 20 30 5 5 5", "0 1.1 0 5 0 0 10 20 30 5 5"),
-         "expected 12 values on a motion line, found 11", 29),
+        (
+            "unknown_channel",
+            t.replace("Xrotation Yrotation Zrotation", "Xrotation Yrotation Wrot"),
+            "unknown channel name 'Wrot'",
+            18,
+        ),
+        (
+            "channel_count",
+            t.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation"),
+            "declares 4 channels but names 3",
+            9,
+        ),
+        (
+            "dup_channel",
+            t.replace("Xrotation Yrotation Zrotation", "Xrotation Xrotation Zrotation"),
+            "listed twice",
+            18,
+        ),
+        (
+            "value_count",
+            t.replace("0 1.1 0 5 0 0 10 20 30 5 5 5", "0 1.1 0 5 0 0 10 20 30 5 5"),
+            "expected 12 values on a motion line, found 11",
+            29,
+        ),
         ("frames_more", t.replace("Frames: 2", "Frames: 1000000"), "but 2 motion lines", None),
         ("frames_less", t.replace("Frames: 2", "Frames: 1"), "but 2 motion lines", None),
         ("zero_frames", t.replace("Frames: 2", "Frames: 0"), "0 frames", 26),
         ("bad_frames", t.replace("Frames: 2", "Frames: two"), "bad frame count", 26),
         ("no_frame_time", t.replace("Frame Time: 0.0333333\n", ""), "expected 'Frame Time", 27),
         ("neg_frame_time", t.replace("0.0333333", "-1"), "positive", 27),
-        ("nan_value", t.replace("0 1.1 0 5", "0 nan 0 5"),
-         "non-finite value nan for Hips Yposition", 29),
-        ("inf_value", t.replace("10 20 30 5 5 5\n0", "10 20 inf 5 5 5\n0"),
-         "non-finite value inf for Spine Yrotation", 28),
+        (
+            "nan_value",
+            t.replace("0 1.1 0 5", "0 nan 0 5"),
+            "non-finite value nan for Hips Yposition",
+            29,
+        ),
+        (
+            "inf_value",
+            t.replace("10 20 30 5 5 5\n0", "10 20 inf 5 5 5\n0"),
+            "non-finite value inf for Spine Yrotation",
+            28,
+        ),
         ("bad_value", t.replace("0 1.1 0 5", "0 1.1 0 5e"), "bad number '5e'", 29),
         ("dup_joint", t.replace("JOINT Leg", "JOINT Spine"), "duplicate joint name 'Spine'", 15),
-        ("two_roots", t.replace("}\nMOTION", "}\nROOT B\n{\nOFFSET 0 0 0\n}\nMOTION"),
-         "several ROOT", 25),
-        ("joint_in_end_site", t.replace("      OFFSET 0 0.5 0", "      JOINT X"),
-         "inside an End Site", 12),
+        (
+            "two_roots",
+            t.replace("}\nMOTION", "}\nROOT B\n{\nOFFSET 0 0 0\n}\nMOTION"),
+            "several ROOT",
+            25,
+        ),
+        (
+            "joint_in_end_site",
+            t.replace("      OFFSET 0 0.5 0", "      JOINT X"),
+            "inside an End Site",
+            12,
+        ),
         ("missing_offset", t.replace("    OFFSET 0.2 -1 0\n", ""), "has no OFFSET", None),
         ("garbage_line", t.replace("  JOINT Leg", "  BONE Leg"), "unexpected 'BONE Leg'", 15),
-        ("no_brace", t.replace("JOINT Leg\n  {", "JOINT Leg\n  OFFSET 1 1 1\n  {"),
-         "expected '{' after joint 'Leg'", 16),
+        (
+            "no_brace",
+            t.replace("JOINT Leg\n  {", "JOINT Leg\n  OFFSET 1 1 1\n  {"),
+            "expected '{' after joint 'Leg'",
+            16,
+        ),
     ]
 
 
 CASES = _bad_cases(__import__("tests.conftest", fromlist=["SMALL_BVH"]).SMALL_BVH)
 
 
-@pytest.mark.parametrize(("text", "message", "line"), [c[1:] for c in CASES],
-                         ids=[c[0] for c in CASES])
+@pytest.mark.parametrize(
+    ("text", "message", "line"), [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
 def test_malformed_text_raises_one_clear_error(tmp_path, text, message, line):
     path = tmp_path / "bad.bvh"
     path.write_text(text)
@@ -205,9 +251,11 @@ def test_malformed_text_raises_one_clear_error(tmp_path, text, message, line):
 
 @pytest.mark.parametrize(
     ("payload", "message"),
-    [(b"\x00\x01\x02garbage\xff" * 10, "NUL bytes"),
-     (b"HIERARCHY\nROOT caf\xe9\n", "not UTF-8"),
-     (bytes(range(1, 256)) * 4, "not UTF-8")],
+    [
+        (b"\x00\x01\x02garbage\xff" * 10, "NUL bytes"),
+        (b"HIERARCHY\nROOT caf\xe9\n", "not UTF-8"),
+        (bytes(range(1, 256)) * 4, "not UTF-8"),
+    ],
     ids=["binary", "latin1", "bytes"],
 )
 def test_binary_input_raises(tmp_path, payload, message):

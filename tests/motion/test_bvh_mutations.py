@@ -40,14 +40,31 @@ def mutated(draw) -> bytes:
             toks = lines[i].split()
             if toks:
                 k = draw(st.integers(0, len(toks) - 1))
-                toks[k] = draw(st.sampled_from(["nan", "inf", "-1e309", "{", "}", "JOINT",
-                                                "CHANNELS", "End", "x", "", "3.3.3", "1e30"]))
+                toks[k] = draw(
+                    st.sampled_from(
+                        [
+                            "nan",
+                            "inf",
+                            "-1e309",
+                            "{",
+                            "}",
+                            "JOINT",
+                            "CHANNELS",
+                            "End",
+                            "x",
+                            "",
+                            "3.3.3",
+                            "1e30",
+                        ]
+                    )
+                )
                 lines[i] = " ".join(toks) + "\n"
         elif kind == "bytes":
             raw = lines[i].encode("utf-8", "surrogateescape")
             pos = draw(st.integers(0, max(len(raw) - 1, 0)))
-            lines[i] = (raw[:pos] + bytes([draw(st.integers(0, 255))]) + raw[pos + 1:]).decode(
-                "utf-8", "surrogateescape")
+            lines[i] = (raw[:pos] + bytes([draw(st.integers(0, 255))]) + raw[pos + 1 :]).decode(
+                "utf-8", "surrogateescape"
+            )
     return "".join(lines).encode("utf-8", "surrogateescape")
 
 

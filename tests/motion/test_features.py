@@ -24,8 +24,9 @@ from ..conftest import requires_shared
 
 @requires_shared
 def test_matches_anytop_processed_array(shared_data):
-    feats = bvh_to_features(shared_data / "truebones/Scorpion/Scorpion___SlowForward_839.bvh",
-                            canonicalize=False)
+    feats = bvh_to_features(
+        shared_data / "truebones/Scorpion/Scorpion___SlowForward_839.bvh", canonicalize=False
+    )
     ref = np.load(shared_data / "anytop_processed/Scorpion___SlowForward_837.npy")
     assert feats.dtype == np.float64 and feats.shape == ref.shape == (79, 63, 13)
     assert np.abs(feats[..., :12] - ref[..., :12]).max() <= 1e-4
@@ -41,13 +42,16 @@ def test_processed_clip_decodes_to_its_positions(shared_data):
     pos = motion.global_positions()[:-1]
     np.testing.assert_allclose(positions_from_features(feats, pos[0, 0, [0, 2]]), pos, atol=1e-9)
     np.testing.assert_allclose(
-        positions_from_rotations(feats, motion.parents, motion.offsets, pos[0, 0, [0, 2]]), pos,
-        atol=1e-9)
+        positions_from_rotations(feats, motion.parents, motion.offsets, pos[0, 0, [0, 2]]),
+        pos,
+        atol=1e-9,
+    )
 
 
 @requires_shared
-@pytest.mark.parametrize("clip", ["Chicken_Walk", "Chicken_EggLaying", "Chicken_IdlePecking",
-                                  "Chicken_TPOSE"])
+@pytest.mark.parametrize(
+    "clip", ["Chicken_Walk", "Chicken_EggLaying", "Chicken_IdlePecking", "Chicken_TPOSE"]
+)
 def test_chicken_canonicalisation(shared_data, clip):
     folder = shared_data / "truebones/Chicken"
     character = Character.from_rest_file(folder / "Chicken_TPOSE.bvh", "Chicken")
@@ -57,8 +61,9 @@ def test_chicken_canonicalisation(shared_data, clip):
     face = facing_rotations(pos[0], list(character.rest.face_joints))
     assert abs(np.degrees(np.arctan2(face[0, 2], face[0, 0]))) < 1.0
     # scale and ground
-    assert np.linalg.norm(canon.offsets[1:], axis=-1).mean() == pytest.approx(HML_AVG_BONELEN,
-                                                                              abs=1e-6)
+    assert np.linalg.norm(canon.offsets[1:], axis=-1).mean() == pytest.approx(
+        HML_AVG_BONELEN, abs=1e-6
+    )
     assert np.allclose(pos[0, 0, [0, 2]], 0)
     rest_pos = character.canonical(read_clip(folder / "Chicken_TPOSE.bvh")).global_positions()
     assert rest_pos[..., 1].min() == pytest.approx(0, abs=1e-9)
@@ -66,8 +71,9 @@ def test_chicken_canonicalisation(shared_data, clip):
     feats = character.features(read_clip(folder / f"{clip}.bvh"))
     assert feats.shape == (canon.n_frames - 1, 40, 13)
     np.testing.assert_allclose(positions_from_features(feats), pos[:-1], atol=1e-5)
-    np.testing.assert_allclose(positions_from_rotations(feats, canon.parents, canon.offsets),
-                               pos[:-1], atol=1e-5)
+    np.testing.assert_allclose(
+        positions_from_rotations(feats, canon.parents, canon.offsets), pos[:-1], atol=1e-5
+    )
     # API default: rest clip found beside the file
     np.testing.assert_allclose(bvh_to_features(folder / f"{clip}.bvh"), feats)
 
@@ -90,8 +96,7 @@ def test_rest_pose_rotations_are_identity(shared_data):
     folder = shared_data / "truebones/Chicken"
     character = Character.from_rest_file(folder / "Chicken_TPOSE.bvh", "Chicken")
     feats = character.features(read_clip(folder / "Chicken_TPOSE.bvh"))
-    np.testing.assert_allclose(feats[0, 1:, 3:9], np.broadcast_to(IDENTITY_6D, (39, 6)),
-                               atol=1e-9)
+    np.testing.assert_allclose(feats[0, 1:, 3:9], np.broadcast_to(IDENTITY_6D, (39, 6)), atol=1e-9)
 
 
 def test_six_d_round_trip_and_rotation_decoding():
@@ -109,8 +114,13 @@ def test_six_d_round_trip_and_rotation_decoding():
 
 @pytest.mark.parametrize(
     ("frames", "expected"),
-    [(40, [(0, 40)]), (240, [(0, 240)]), (241, [(0, 200), (200, 241)]),
-     (441, [(0, 200), (200, 400), (400, 441)]), (640, [(0, 200), (200, 400), (400, 640)])],
+    [
+        (40, [(0, 40)]),
+        (240, [(0, 240)]),
+        (241, [(0, 200), (200, 241)]),
+        (441, [(0, 200), (200, 400), (400, 441)]),
+        (640, [(0, 200), (200, 400), (400, 640)]),
+    ],
 )
 def test_split_ranges(frames, expected):
     assert split_ranges(frames) == expected
@@ -120,7 +130,8 @@ def test_choose_rest_file(tmp_path):
     from pathlib import Path
 
     assert choose_rest_file([Path("b/Walk.bvh"), Path("b/Chicken_TPOSE.bvh")]).name == (
-        "Chicken_TPOSE.bvh")
+        "Chicken_TPOSE.bvh"
+    )
     assert choose_rest_file([Path("b/Walk.bvh"), Path("b/__Idle2.bvh")]).name == "__Idle2.bvh"
     assert choose_rest_file([Path("b/Walk.bvh"), Path("b/Attack.bvh")]).name == "Attack.bvh"
     with pytest.raises(ValueError):

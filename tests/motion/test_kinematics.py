@@ -29,8 +29,9 @@ def _loop_fk(rot, trans, parents):
             g_r[..., j, :, :], g_p[..., j, :] = rot[..., j, :, :], trans[..., j, :]
         else:
             g_r[..., j, :, :] = g_r[..., p, :, :] @ rot[..., j, :, :]
-            g_p[..., j, :] = g_p[..., p, :] + np.einsum("...ab,...b->...a", g_r[..., p, :, :],
-                                                        trans[..., j, :])
+            g_p[..., j, :] = g_p[..., p, :] + np.einsum(
+                "...ab,...b->...a", g_r[..., p, :, :], trans[..., j, :]
+            )
     return g_r, g_p
 
 
@@ -48,25 +49,31 @@ def test_numpy_and_torch_fk_match_reference():
     np.testing.assert_allclose(t_p.numpy(), ref_p, atol=1e-12)
     # rest offsets broadcast over frames
     off = rng.normal(size=(30, 3))
-    np.testing.assert_allclose(forward_kinematics(rot, off, parents)[1],
-                               _loop_fk(rot, np.broadcast_to(off, trans.shape), parents)[1])
+    np.testing.assert_allclose(
+        forward_kinematics(rot, off, parents)[1],
+        _loop_fk(rot, np.broadcast_to(off, trans.shape), parents)[1],
+    )
 
 
 def test_torch_fk_is_differentiable():
     rng = np.random.default_rng(3)
     parents = _random_tree(6, rng)
-    rot = torch.tensor(Rotation.random(2 * 6, random_state=2).as_matrix().reshape(2, 6, 3, 3),
-                       requires_grad=True)
+    rot = torch.tensor(
+        Rotation.random(2 * 6, random_state=2).as_matrix().reshape(2, 6, 3, 3), requires_grad=True
+    )
     trans = torch.randn(2, 6, 3, dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(
-        lambda r, t: forward_kinematics_torch(r, t, parents)[1], (rot, trans))
+        lambda r, t: forward_kinematics_torch(r, t, parents)[1], (rot, trans)
+    )
 
 
 def test_redundant_root_fix_keeps_positions(small_bvh):
     # insert a zero-offset joint between the root and everything else (as Truebones does)
     text = small_bvh.replace(
-        "  JOINT Spine", "  JOINT Pelvis\n  {\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotation "
-        "Yrotation\n  JOINT Spine").replace("}\nMOTION", "}\n}\nMOTION")
+        "  JOINT Spine",
+        "  JOINT Pelvis\n  {\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotation "
+        "Yrotation\n  JOINT Spine",
+    ).replace("}\nMOTION", "}\n}\nMOTION")
     text = text.replace(" 10 20 30 ", " 7 8 9 10 20 30 ")
     m = parse_bvh(text)
     assert m.names[:2] == ["Hips", "Pelvis"]
@@ -77,14 +84,18 @@ def test_redundant_root_fix_keeps_positions(small_bvh):
 
 
 def test_redundant_leaf_is_dropped(small_bvh):
-    text = small_bvh.replace("  JOINT Spine", "  JOINT Stub\n  {\n  OFFSET 0 0 0\n  CHANNELS 3 "
-                             "Zrotation Xrotation Yrotation\n  }\n  JOINT Spine")
+    text = small_bvh.replace(
+        "  JOINT Spine",
+        "  JOINT Stub\n  {\n  OFFSET 0 0 0\n  CHANNELS 3 "
+        "Zrotation Xrotation Yrotation\n  }\n  JOINT Spine",
+    )
     text = text.replace(" 10 20 30 ", " 1 2 3 10 20 30 ")
     m = parse_bvh(text)
     fixed = fix_redundant_root(m)
     assert "Stub" not in fixed.names and fixed.n_joints == m.n_joints - 1
-    np.testing.assert_allclose(fixed.global_positions(),
-                               np.delete(m.global_positions(), 1, axis=1), atol=1e-12)
+    np.testing.assert_allclose(
+        fixed.global_positions(), np.delete(m.global_positions(), 1, axis=1), atol=1e-12
+    )
 
 
 @requires_shared

@@ -87,20 +87,39 @@ def test_character_table_has_the_zoo():
 @pytest.mark.parametrize(
     ("rel", "character", "expected"),
     [
-        ("truebones/Scorpion/Scorpion___SlowForward_839.bvh", "Scorpion",
-         ["Bip01_R_Thigh_4", "Bip01_L_Thigh1_4", "Bip01_R_Forearm", "Bip01_L_Forearm"]),
-        ("truebones/Chicken/Chicken_Walk.bvh", "Chicken",
-         ["Bip01_R_Thigh", "Bip01_L_Thigh", "BN_Finger_R_01", "BN_Finger_L_01"]),
+        (
+            "truebones/Scorpion/Scorpion___SlowForward_839.bvh",
+            "Scorpion",
+            ["Bip01_R_Thigh_4", "Bip01_L_Thigh1_4", "Bip01_R_Forearm", "Bip01_L_Forearm"],
+        ),
+        (
+            "truebones/Chicken/Chicken_Walk.bvh",
+            "Chicken",
+            ["Bip01_R_Thigh", "Bip01_L_Thigh", "BN_Finger_R_01", "BN_Finger_L_01"],
+        ),
         # GANimator's elephant is not the Zoo rig: AnyTop's indices point at the wrong side and
         # are rejected; the name heuristic takes over.
-        ("truebones/Elephant/idle1.bvh", "Elephant",
-         ["Bip01_R_Thigh", "Bip01_L_Thigh", "Bip01_R_UpperArm", "Bip01_L_UpperArm"]),
+        (
+            "truebones/Elephant/idle1.bvh",
+            "Elephant",
+            ["Bip01_R_Thigh", "Bip01_L_Thigh", "Bip01_R_UpperArm", "Bip01_L_UpperArm"],
+        ),
         ("humanoid/01_01.bvh", None, ["RightUpLeg", "LeftUpLeg", "RightShoulder", "LeftShoulder"]),
-        ("humanoid/dataset-1_walk_normal_002.bvh", None,
-         ["UpperLeg_R", "UpperLeg_L", "UpperArm_R", "UpperArm_L"]),
-        ("humanoid/test_freebvh.bvh", None,
-         ["mixamorig:RightUpLeg", "mixamorig:LeftUpLeg", "mixamorig:RightShoulder",
-          "mixamorig:LeftShoulder"]),
+        (
+            "humanoid/dataset-1_walk_normal_002.bvh",
+            None,
+            ["UpperLeg_R", "UpperLeg_L", "UpperArm_R", "UpperArm_L"],
+        ),
+        (
+            "humanoid/test_freebvh.bvh",
+            None,
+            [
+                "mixamorig:RightUpLeg",
+                "mixamorig:LeftUpLeg",
+                "mixamorig:RightShoulder",
+                "mixamorig:LeftShoulder",
+            ],
+        ),
     ],
 )
 def test_face_joint_resolution(shared_data, rel, character, expected):
@@ -116,6 +135,8 @@ def test_face_joints_explicit_table_and_error(tmp_path, monkeypatch, skel):
     with pytest.raises(FaceJointsError, match="'Nope'"):
         resolve_face_joints(skel, names=["R_Toe", "L_Foot", "T1", "Nope"])
     table = tmp_path / "faces.tsv"
-    table.write_text("character\tr_hip\tl_hip\tr_shoulder\tl_shoulder\nBlob\tR_Toe\tL_Foot\tT2\tT1\n")
+    table.write_text(
+        "character\tr_hip\tl_hip\tr_shoulder\tl_shoulder\nBlob\tR_Toe\tL_Foot\tT2\tT1\n"
+    )
     monkeypatch.setenv("NMB_FACE_JOINTS", str(table))
     assert resolve_face_joints(skel, "Blob") == [3, 2, 6, 5]

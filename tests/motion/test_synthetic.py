@@ -46,15 +46,18 @@ def zoo(tmp_path_factory) -> tuple[Path, dict, float]:
 def faces(zoo) -> dict[str, list[str]]:
     with open(zoo[0] / "face_joints.tsv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh, delimiter="\t"))
-    return {r["character"]: [r["r_hip"], r["l_hip"], r["r_shoulder"], r["l_shoulder"]]
-            for r in rows}
+    return {
+        r["character"]: [r["r_hip"], r["l_hip"], r["r_shoulder"], r["l_shoulder"]] for r in rows
+    }
 
 
 @pytest.fixture(scope="module")
 def characters(zoo, faces) -> dict[str, Character]:
     out = zoo[0]
-    return {name: Character.from_rest_file(out / name / f"{name}_TPOSE.bvh", name, face)
-            for name, face in faces.items()}
+    return {
+        name: Character.from_rest_file(out / name / f"{name}_TPOSE.bvh", name, face)
+        for name, face in faces.items()
+    }
 
 
 def _files(root: Path) -> list[Path]:
@@ -109,8 +112,9 @@ def test_truebones_layout(zoo):
 
 def test_joint_counts_span_tiny_to_large(zoo):
     out = zoo[0]
-    counts = {c["name"]: c["joints"] for c in json.loads((out / "zoo.json").read_text())[
-        "characters"]}
+    counts = {
+        c["name"]: c["joints"] for c in json.loads((out / "zoo.json").read_text())["characters"]
+    }
     for name, n in counts.items():
         assert load_bvh(out / name / f"{name}_TPOSE.bvh").n_joints == n
     assert min(counts.values()) <= 10 and max(counts.values()) >= 55
@@ -140,8 +144,11 @@ def test_face_joints_resolve_from_the_table(zoo, faces):
 
 
 def test_name_heuristic_finds_hips_and_shoulders_where_named(zoo, faces):
-    named = [c.name for c in DEFAULT_CHARACTERS
-             if c.arms in ("human", "small", "claws") or c.plan == "quadruped"]
+    named = [
+        c.name
+        for c in DEFAULT_CHARACTERS
+        if c.arms in ("human", "small", "claws") or c.plan == "quadruped"
+    ]
     assert len(named) >= 6
     for name in named:
         skel = read_clip(zoo[0] / name / f"{name}_TPOSE.bvh").skeleton
@@ -187,8 +194,9 @@ def test_walks_go_forward_on_planted_feet(zoo, characters, name):
 @pytest.mark.parametrize("name", SNAKES)
 @pytest.mark.parametrize("motion", ["Walk", "Run"])
 def test_snakes_travel_forward_on_the_ground(zoo, characters, name, motion):
-    pos = characters[name].canonical(read_clip(zoo[0] / name / f"__{motion}.bvh")
-                                     ).global_positions()
+    pos = (
+        characters[name].canonical(read_clip(zoo[0] / name / f"__{motion}.bvh")).global_positions()
+    )
     travel = pos[-1, 0] - pos[0, 0]
     length = np.linalg.norm(np.diff(pos[0], axis=0), axis=-1).sum()
     assert travel[2] > 0.8 * np.linalg.norm(travel[[0, 2]]) and travel[2] > 0.3 * length
@@ -198,8 +206,7 @@ def test_snakes_travel_forward_on_the_ground(zoo, characters, name, motion):
 def test_idle_and_attack_stay_in_place(zoo, characters):
     for name, character in characters.items():
         for m in ("Idle", "Attack"):
-            pos = character.canonical(read_clip(zoo[0] / name / f"__{m}.bvh")
-                                      ).global_positions()
+            pos = character.canonical(read_clip(zoo[0] / name / f"__{m}.bvh")).global_positions()
             assert np.linalg.norm(pos[-1, 0, [0, 2]] - pos[0, 0, [0, 2]]) < 0.15, (name, m)
 
 
@@ -247,11 +254,14 @@ def test_blend_starts_as_its_ref_and_ends_as_its_tgt(zoo):
         gt, ref = load_bvh(out / e["gt"]), load_bvh(out / e["ref_clip"])
         s = e["zones"]["overlap_s"]
         np.testing.assert_allclose(gt.rotations[:s], ref.rotations[:s], atol=1e-6)
-        np.testing.assert_allclose(gt.translations[:s], ref.translations[:s],
-                                   atol=1e-6 * np.abs(ref.offsets).max())
+        np.testing.assert_allclose(
+            gt.translations[:s], ref.translations[:s], atol=1e-6 * np.abs(ref.offsets).max()
+        )
         tgt = load_bvh(out / e["tgt_clip"])
-        speed = [np.linalg.norm(np.diff(m.root_translation[-30:, [0, 2]], axis=0), axis=-1).mean()
-                 for m in (gt, tgt)]
+        speed = [
+            np.linalg.norm(np.diff(m.root_translation[-30:, [0, 2]], axis=0), axis=-1).mean()
+            for m in (gt, tgt)
+        ]
         assert speed[0] == pytest.approx(speed[1], rel=0.15, abs=0.002 * np.abs(ref.offsets).max())
 
 
@@ -283,7 +293,7 @@ def _twist_flips(motion) -> int:
         kids = [c for c in range(motion.n_joints) if motion.parents[c] == j]
         if not kids:
             continue
-        d = pos[:, kids] - pos[:, j:j + 1]
+        d = pos[:, kids] - pos[:, j : j + 1]
         d /= np.linalg.norm(d, axis=-1, keepdims=True) + 1e-12
         turn = np.degrees(np.arccos(np.clip((d[1:] * d[:-1]).sum(-1), -1, 1))).max(-1)
         count += int(((jump[:, j] > 90) & (jump[:, j] > turn + 60)).sum())
@@ -293,8 +303,11 @@ def _twist_flips(motion) -> int:
 def test_local_rotations_are_continuous_in_every_zoo_file(zoo):
     """The leg IK's frames used to flip by 180° about the bone where positions move smoothly
     (generator v1: 220 joint-frames in Gecko Run, Beetle Run and Pony→Beetle Run)."""
-    flips = {p.relative_to(zoo[0]).as_posix(): n for p in sorted(zoo[0].rglob("*.bvh"))
-             if (n := _twist_flips(load_bvh(p)))}
+    flips = {
+        p.relative_to(zoo[0]).as_posix(): n
+        for p in sorted(zoo[0].rglob("*.bvh"))
+        if (n := _twist_flips(load_bvh(p)))
+    }
     assert flips == {}
 
 
@@ -310,8 +323,7 @@ def test_branch_continuity_keeps_every_position():
     flip = 2 * np.outer(axis, axis) - np.eye(3)
     local = np.broadcast_to(np.eye(3), (n, 4, 3, 3)).copy()
     bend = np.linspace(0, 1, n)
-    local[:, 2] = [[[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]]
-                   for b in bend]
+    local[:, 2] = [[[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]] for b in bend]
     flipped = local.copy()
     mask = rng.random(n) < 0.4
     flipped[mask, 1] = flipped[mask, 1] @ flip  # joint 1 turns by π about its bone ...

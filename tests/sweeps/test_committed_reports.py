@@ -12,8 +12,11 @@ REPORTS = Path(__file__).resolve().parents[2] / "reports"
 ARCHIVES = sorted(p.parent for p in REPORTS.glob("*/runs/source.json"))
 
 
-@pytest.mark.skipif(not ARCHIVES, reason="no committed sweep report keeps its records yet "
-                    "(the older reports predate records: see README)")
+@pytest.mark.skipif(
+    not ARCHIVES,
+    reason="no committed sweep report keeps its records yet "
+    "(the older reports predate records: see README)",
+)
 @pytest.mark.parametrize("runs", ARCHIVES, ids=[p.parent.name for p in ARCHIVES])
 def test_committed_report_rebuilds_from_its_records(runs, tmp_path):
     name = runs.parent.name

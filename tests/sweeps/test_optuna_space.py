@@ -9,15 +9,17 @@ from nmb_lightning.sweeps.optuna import StudyDriver, SweepConfigError, search_sp
 
 
 def test_hydra_sweep_syntax_maps_to_distributions():
-    space = search_space({
-        "model.optimizer.lr": "tag(log, interval(1e-5, 1e-3))",
-        "model.net.layers": "choice(1, 2, 4)",
-        "model.net.d": "range(32, 129, 32)",
-        "model.lambda_rot": "interval(0.5, 2.0)",
-        "data.batch_size": "tag(int, interval(4, 16))",
-        "model.net.modulation": ["inside", "after"],
-        "model": {"net": {"heads": "choice(2, 4)"}},  # nested keys flatten to dotted names
-    })
+    space = search_space(
+        {
+            "model.optimizer.lr": "tag(log, interval(1e-5, 1e-3))",
+            "model.net.layers": "choice(1, 2, 4)",
+            "model.net.d": "range(32, 129, 32)",
+            "model.lambda_rot": "interval(0.5, 2.0)",
+            "data.batch_size": "tag(int, interval(4, 16))",
+            "model.net.modulation": ["inside", "after"],
+            "model": {"net": {"heads": "choice(2, 4)"}},  # nested keys flatten to dotted names
+        }
+    )
     assert space["model.optimizer.lr"] == D.FloatDistribution(1e-5, 1e-3, log=True)
     assert space["model.net.layers"] == D.CategoricalDistribution([1, 2, 4])
     assert space["model.net.d"] == D.CategoricalDistribution([32, 64, 96, 128])
@@ -28,8 +30,9 @@ def test_hydra_sweep_syntax_maps_to_distributions():
 
 
 def test_command_line_sweeps_join_the_space_and_the_rest_stays_fixed():
-    fixed, space = split_arguments(["trainer.max_steps=10", "model.net.d=choice(32,64)",
-                                    "+ablation=wo_rot"])
+    fixed, space = split_arguments(
+        ["trainer.max_steps=10", "model.net.d=choice(32,64)", "+ablation=wo_rot"]
+    )
     assert fixed == ["trainer.max_steps=10", "+ablation=wo_rot"]
     assert space == {"model.net.d": D.CategoricalDistribution([32, 64])}
 
@@ -56,8 +59,19 @@ def test_a_resumed_study_does_not_replay_the_first_runs_random_draws(tmp_path):
     sampler = OmegaConf.create({"_target_": "optuna.samplers.TPESampler", "seed": 0})
 
     def driver() -> StudyDriver:
-        return StudyDriver("s", f"sqlite:///{tmp_path / 'db.sqlite'}", "minimize", "v", 2, 1,
-                           sampler, None, {}, None, "v")
+        return StudyDriver(
+            "s",
+            f"sqlite:///{tmp_path / 'db.sqlite'}",
+            "minimize",
+            "v",
+            2,
+            1,
+            sampler,
+            None,
+            {},
+            None,
+            "v",
+        )
 
     first = driver().open_study()
     t0 = first.ask(space)

@@ -21,27 +21,46 @@ ENV = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
 
 
 def tiny(data_dir: Path) -> list[str]:
-    return [f"data.data_dir={data_dir}", "data.embedder=zeros", "data.batch_size=4",
-            "model.net.d=32", "model.net.layers=1", "model.net.ffn=64", "trainer.max_steps=6",
-            "trainer.val_check_interval=3", "trainer.limit_val_batches=1",
-            "trainer.log_every_n_steps=1", "validate_first=false",
-            "callbacks.model_checkpoint.every_n_train_steps=6"]
+    return [
+        f"data.data_dir={data_dir}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+        "trainer.max_steps=6",
+        "trainer.val_check_interval=3",
+        "trainer.limit_val_batches=1",
+        "trainer.log_every_n_steps=1",
+        "validate_first=false",
+        "callbacks.model_checkpoint.every_n_train_steps=6",
+    ]
 
 
 def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
-    res = subprocess.run([sys.executable, *args], cwd=REPO, env=ENV, capture_output=True,
-                         text=True, timeout=timeout)
+    res = subprocess.run(
+        [sys.executable, *args], cwd=REPO, env=ENV, capture_output=True, text=True, timeout=timeout
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return res
 
 
 def test_ablation_multirun_and_report(tiny_run, tmp_path):
     sweep = tmp_path / "sweep"
-    run("-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}", *tiny(tiny_run["data_dir"]),
-        "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=1",
+    run(
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        f"hydra.sweep.dir={sweep}",
+        *tiny(tiny_run["data_dir"]),
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "threads=1",
         "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim,nla_euler,gt],probes:true,"
         f"groundtruth:false,pairs:{{n_per_skel:1,limit:2}},fid_ckpt:'{tiny_run['ckpt']}'}}",
-        "+ablation=none,wo_rot", "seed=1,2")
+        "+ablation=none,wo_rot",
+        "seed=1,2",
+    )
     jobs = sorted(p.name for p in sweep.iterdir() if p.is_dir())
     assert jobs == ["0", "1", "2", "3"]  # one directory per job
     for j in jobs:
@@ -49,15 +68,27 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
         assert "eval/in_skel/ours_ddim/fid" in json.loads((sweep / j / "done.json").read_text())
 
     out = tmp_path / "reports"
-    res = run("-m", "nmb_lightning.report", str(sweep), "--name", "abl", "--out", str(out),
-              "--strip-steps", "2")
+    res = run(
+        "-m",
+        "nmb_lightning.report",
+        str(sweep),
+        "--name",
+        "abl",
+        "--out",
+        str(out),
+        "--strip-steps",
+        "2",
+    )
     assert "wrote" in res.stdout
     md = (out / "abl.md").read_text()
-    table = md[md.index("## in_skel / ours_ddim"):].split("\n\n")[1].splitlines()
-    assert table[0] == ("| setting | jobs | FID ↓ | FID own encoder ↓ | Proximity ↓ | "
-                        "Jerk ratio ~1 | Jerk ratio median ~1 | IntraDivDiff ↓ | val/loss ↓ |")
-    rows = {r.split("|")[1].strip(): [c.strip() for c in r.strip("|").split("|")]
-            for r in table[2:]}
+    table = md[md.index("## in_skel / ours_ddim") :].split("\n\n")[1].splitlines()
+    assert table[0] == (
+        "| setting | jobs | FID ↓ | FID own encoder ↓ | Proximity ↓ | "
+        "Jerk ratio ~1 | Jerk ratio median ~1 | IntraDivDiff ↓ | val/loss ↓ |"
+    )
+    rows = {
+        r.split("|")[1].strip(): [c.strip() for c in r.strip("|").split("|")] for r in table[2:]
+    }
     # seeds are averaged, not rows; the reference methods are rows over all jobs, not tables
     assert list(rows) == ["Full", "w/o Rot", "*NLA crossfade (Euler)*", "*ground-truth windows*"]
     assert "## in_skel / nla_euler" not in md and "## in_skel / gt" not in md
@@ -75,8 +106,14 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
     assert [d["ablation"] for d in data] == ["none", "wo_rot", "", ""]
     assert [int(d["fid_n"]) for d in data] == [2, 2, 4, 4]
     assert [d["method"] for d in data] == ["ours_ddim", "ours_ddim", "nla_euler", "gt"]
-    for png in ("training_curves.png", "metrics_in_skel_ours_ddim.png", "probes.png",
-                "tsne_0.png", "tsne_1.png", "blend_strip.png"):
+    for png in (
+        "training_curves.png",
+        "metrics_in_skel_ours_ddim.png",
+        "probes.png",
+        "tsne_0.png",
+        "tsne_1.png",
+        "blend_strip.png",
+    ):
         assert (out / "abl" / png).stat().st_size > 1000, png
         assert f"abl/{png}" in md
     assert "command: `python -m nmb_lightning.train -m" in md and "+ablation=none,wo_rot" in md
@@ -91,7 +128,8 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
     assert (again / "abl.md").read_text() == md
     assert (again / "abl.csv").read_text() == (out / "abl.csv").read_text()
     assert (again / "abl" / "blend_strip.png").read_bytes() == (
-        out / "abl" / "blend_strip.png").read_bytes()
+        out / "abl" / "blend_strip.png"
+    ).read_bytes()
 
 
 OPTUNA_STUDY = """\
@@ -121,9 +159,15 @@ def test_optuna_study_prunes_resumes_and_reports(tiny_run, tmp_path):
     conf.mkdir(parents=True)
     (conf / "tiny.yaml").write_text(OPTUNA_STUDY)
     sweep = tmp_path / "study"
-    args = ["-m", "nmb_lightning.train", "-m", "hparams_search=tiny",
-            f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"hydra.sweep.dir={sweep}",
-            *tiny(tiny_run["data_dir"])]
+    args = [
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        "hparams_search=tiny",
+        f"hydra.searchpath=[file://{tmp_path / 'conf'}]",
+        f"hydra.sweep.dir={sweep}",
+        *tiny(tiny_run["data_dir"]),
+    ]
     res = run(*args)
     assert "[optuna] trial pruned at step 3" in res.stdout
     with (sweep / "history.csv").open() as f:
@@ -172,8 +216,10 @@ def test_named_sweeps_compose_with_their_documented_command(path):
     task, group_choice = m.group(1), m.group(2)
     assert group_choice == f"{path.parent.name}={path.stem}"
     # the documented command as typed, its <placeholders> filled in
-    rest = [re.sub(r"<[^>]*>", "x.ckpt", a) for a in re.sub(r"<[^>]*>", lambda g: g.group(
-        0).replace(" ", "_"), m.group(3)).split()]
+    rest = [
+        re.sub(r"<[^>]*>", "x.ckpt", a)
+        for a in re.sub(r"<[^>]*>", lambda g: g.group(0).replace(" ", "_"), m.group(3)).split()
+    ]
     # a swept value (a,b) composes as its first choice
     overrides = [group_choice, *(re.sub(r"=([^,]*),.*", r"=\1", a) for a in rest)]
     if task == "evaluate" and not any(a.startswith("ckpt_path=") for a in rest):
@@ -195,23 +241,44 @@ def test_ddp_inside_multirun_jobs(tiny_run, tmp_path):
     """trainer=ddp_cpu in a sweep: rank 1 of each job runs that job (not the sweep again) in the
     job's own directory; one directory per job, not per rank."""
     sweep = tmp_path / "sweep"
-    run("-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}", *tiny(tiny_run["data_dir"]),
-        "trainer=ddp_cpu", "logger=csv", "seed=1,2")
+    run(
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        f"hydra.sweep.dir={sweep}",
+        *tiny(tiny_run["data_dir"]),
+        "trainer=ddp_cpu",
+        "logger=csv",
+        "seed=1,2",
+    )
     assert sorted(p.name for p in sweep.iterdir()) == ["0", "1", "multirun.yaml"]
     for j in ("0", "1"):
         assert (sweep / j / "done.json").exists() and (sweep / j / "checkpoints" / "last.ckpt")
         assert (sweep / j / "train_ddp_rank_1.log").exists()  # the second rank ran this job
         assert sorted(p.name for p in (sweep / j / "checkpoints").iterdir()) == [
-            "last.ckpt", "step0000006.ckpt"]
+            "last.ckpt",
+            "step0000006.ckpt",
+        ]
 
 
 def test_schedule_sweep_over_evaluation_jobs_and_its_report(tiny_run, tmp_path):
     """The schedule ablation evaluates one checkpoint per schedule (no training); the report has
     the paper's row names and reads the checkpoint from each job's recorded config."""
     sweep = tmp_path / "sched"
-    args = ["-m", "nmb_lightning.evaluate", "-m", f"hydra.sweep.dir={sweep}",
-            f"ckpt_path={tiny_run['ckpt']}", "steps=2", "pairs.limit=2", "settings=[in_skel]",
-            "methods=[ours_ddim]", "groundtruth=false", "probes=false", "+schedule=linear,ease"]
+    args = [
+        "-m",
+        "nmb_lightning.evaluate",
+        "-m",
+        f"hydra.sweep.dir={sweep}",
+        f"ckpt_path={tiny_run['ckpt']}",
+        "steps=2",
+        "pairs.limit=2",
+        "settings=[in_skel]",
+        "methods=[ours_ddim]",
+        "groundtruth=false",
+        "probes=false",
+        "+schedule=linear,ease",
+    ]
     run(*args)
     for j in ("0", "1"):
         done = json.loads((sweep / j / "done.json").read_text())
@@ -219,8 +286,17 @@ def test_schedule_sweep_over_evaluation_jobs_and_its_report(tiny_run, tmp_path):
     again = run(*args)
     assert again.stdout.count("already done") == 2
     out = tmp_path / "reports"
-    run("-m", "nmb_lightning.report", str(sweep), "--name", "sched", "--out", str(out),
-        "--strip-steps", "2")
+    run(
+        "-m",
+        "nmb_lightning.report",
+        str(sweep),
+        "--name",
+        "sched",
+        "--out",
+        str(out),
+        "--strip-steps",
+        "2",
+    )
     md = (out / "sched.md").read_text()
     assert "| Linear | 1 |" in md and "| Ease 1.0 | 1 |" in md
     assert "rows vary `schedule`" in md

@@ -23,13 +23,15 @@ def test_overfits_one_clip(shared_data, tmp_path):
     raw.mkdir(parents=True)
     shutil.copy(shared_data / "truebones/Goat/Goat___HeadButt_395.bvh", raw)
     preprocess(raw.parent, tmp_path / "cache", embedder="zeros", progress=False)
-    dm = MotionDataModule(raw_dir=None, cache_dir=str(tmp_path / "cache"), embedder="zeros",
-                          val_fraction=0.0)
+    dm = MotionDataModule(
+        raw_dir=None, cache_dir=str(tmp_path / "cache"), embedder="zeros", val_fraction=0.0
+    )
     dm.setup()
     torch.manual_seed(0)
-    module = NMBLitModule(build_model(dm.embedding_dim, d=64, layers=2, heads=4, ffn=256,
-                                      dropout=0.0),
-                          optimizer=lambda params: torch.optim.AdamW(params, lr=2e-3))
+    module = NMBLitModule(
+        build_model(dm.embedding_dim, d=64, layers=2, heads=4, ffn=256, dropout=0.0),
+        optimizer=lambda params: torch.optim.AdamW(params, lr=2e-3),
+    )
     ds = dm.train_set
     ds.random_crop = False
     val = collate_motion([ds[0]] * 4)  # the clip's first 40 frames, fixed noise and timesteps
@@ -51,6 +53,8 @@ def test_overfits_one_clip(shared_data, tmp_path):
         opt.step()
     ds.random_crop = False
     last = val_loss()
-    print(f"overfit one clip: val loss {first:.4f} -> {last:.4f} ({first / last:.1f}x) in "
-          f"{STEPS} steps")
+    print(
+        f"overfit one clip: val loss {first:.4f} -> {last:.4f} ({first / last:.1f}x) in "
+        f"{STEPS} steps"
+    )
     assert last < first / 5

@@ -13,14 +13,28 @@ from ..conftest import REPO
 
 def test_multirun_with_a_failing_job_and_rerun(tmp_path):
     sweep = tmp_path / "sweep"
-    args = [sys.executable, "-m", "nmb_lightning.train", "-m", f"hydra.sweep.dir={sweep}",
-            f"data.data_dir={tmp_path / 'data'}", "data.embedder=zeros", "data.batch_size=4",
-            "model.net.d=32", "model.net.layers=1", "model.net.ffn=64", "trainer.max_steps=4",
-            "trainer.val_check_interval=4", "trainer.limit_val_batches=1", "validate_first=false",
-            "logger=none", "callbacks.model_checkpoint.every_n_train_steps=4",
-            "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:false,"
-            "groundtruth:false,pairs:{n_per_skel:1,limit:1}}",
-            "model.net.heads=4,3"]  # 32 channels do not split into 3 heads: job 1 fails
+    args = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        f"hydra.sweep.dir={sweep}",
+        f"data.data_dir={tmp_path / 'data'}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+        "trainer.max_steps=4",
+        "trainer.val_check_interval=4",
+        "trainer.limit_val_batches=1",
+        "validate_first=false",
+        "logger=none",
+        "callbacks.model_checkpoint.every_n_train_steps=4",
+        "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:false,"
+        "groundtruth:false,pairs:{n_per_skel:1,limit:1}}",
+        "model.net.heads=4,3",
+    ]  # 32 channels do not split into 3 heads: job 1 fails
     env = {**os.environ, "WANDB_MODE": "offline"}
     first = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]

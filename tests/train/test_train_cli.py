@@ -21,27 +21,54 @@ def cache(zoo_cache) -> Path:
     return zoo_cache
 
 
-def train(run_dir: Path, *overrides: str, check: bool = True,
-          kill: tuple[str, int] | None = None) -> subprocess.CompletedProcess:
+def train(
+    run_dir: Path, *overrides: str, check: bool = True, kill: tuple[str, int] | None = None
+) -> subprocess.CompletedProcess:
     """``kill``: (moment, n) of tests/kill.py, a SIGKILL planted in the run."""
     env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
     runner = ["tests.kill", kill[0], str(kill[1])] if kill else []
-    res = subprocess.run([sys.executable, "-m", *runner, "nmb_lightning.train",
-                          f"hydra.run.dir={run_dir}", *overrides], cwd=REPO, env=env,
-                         capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            *runner,
+            "nmb_lightning.train",
+            f"hydra.run.dir={run_dir}",
+            *overrides,
+        ],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if check:
         assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     return res
 
 
 def tiny(cache: Path) -> list[str]:
-    return ["data=cache", f"data.cache_dir={cache}", "data.embedder=zeros", "data.batch_size=4",
-            "model.net.d=32", "model.net.layers=1", "model.net.ffn=64"]
+    return [
+        "data=cache",
+        f"data.cache_dir={cache}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+    ]
 
 
-@pytest.mark.parametrize("variant", [["+ablation=wo_rot"], ["+ablation=wo_vel"],
-                                     ["model=anytop"], ["+ablation=none", "callbacks=ema"]],
-                         ids=["wo_rot", "wo_vel", "anytop", "none_ema"])
+@pytest.mark.parametrize(
+    "variant",
+    [
+        ["+ablation=wo_rot"],
+        ["+ablation=wo_vel"],
+        ["model=anytop"],
+        ["+ablation=none", "callbacks=ema"],
+    ],
+    ids=["wo_rot", "wo_vel", "anytop", "none_ema"],
+)
 def test_fast_dev_run_variants(cache, tmp_path, variant):
     res = train(tmp_path / "run", *tiny(cache), *variant, "debug=fdr", "logger=none")
     assert "run directory" in res.stdout
@@ -56,9 +83,17 @@ def test_fast_dev_run_variants(cache, tmp_path, variant):
 def test_paper_experiment_on_truebones(shared_data, tmp_path):
     cache = tmp_path / "cache"
     preprocess(shared_data / "truebones", cache, embedder="zeros", progress=False)
-    train(tmp_path / "run", "experiment=paper", f"data.raw_dir={shared_data / 'truebones'}",
-          f"data.cache_dir={cache}", "data.embedder=zeros", "data.num_workers=0", "trainer=cpu",
-          "debug=fdr", "logger=none")
+    train(
+        tmp_path / "run",
+        "experiment=paper",
+        f"data.raw_dir={shared_data / 'truebones'}",
+        f"data.cache_dir={cache}",
+        "data.embedder=zeros",
+        "data.num_workers=0",
+        "trainer=cpu",
+        "debug=fdr",
+        "logger=none",
+    )
 
 
 def _losses(run: Path) -> dict[int, float]:
@@ -69,9 +104,14 @@ def _losses(run: Path) -> dict[int, float]:
 
 def _deterministic(cache: Path) -> list[str]:
     """Tiny deterministic CPU runs, checkpoint every 3 steps, every step logged."""
-    return [*tiny(cache), "deterministic=true", "trainer.log_every_n_steps=1",
-            "trainer.val_check_interval=1000", "callbacks.model_checkpoint.every_n_train_steps=3",
-            "data.val_fraction=0"]
+    return [
+        *tiny(cache),
+        "deterministic=true",
+        "trainer.log_every_n_steps=1",
+        "trainer.val_check_interval=1000",
+        "callbacks.model_checkpoint.every_n_train_steps=3",
+        "data.val_fraction=0",
+    ]
 
 
 def test_resume_continues_exactly(cache, tmp_path):
@@ -97,21 +137,29 @@ def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
     full = tmp_path / "full"
     train(full, *common, "trainer.max_steps=6")
     run = tmp_path / "run"
-    killed = train(run, *common, "trainer.max_steps=6", check=False,
-                   kill=("step", 5))
+    killed = train(run, *common, "trainer.max_steps=6", check=False, kill=("step", 5))
     assert killed.returncode == -9  # SIGKILL after step 5: at most the checkpoint interval lost
     ckpt = torch.load(run / "checkpoints/last.ckpt", weights_only=True)
     assert ckpt["global_step"] == 3
-    train(tmp_path / "resumed", *common, "trainer.max_steps=6",
-          f"ckpt_path={run / 'checkpoints/last.ckpt'}")
+    train(
+        tmp_path / "resumed",
+        *common,
+        "trainer.max_steps=6",
+        f"ckpt_path={run / 'checkpoints/last.ckpt'}",
+    )
     a, b = _losses(full), _losses(tmp_path / "resumed")
     for step in (3, 4, 5):
         assert b[step] == pytest.approx(a[step], rel=1e-5), (a, b)
 
 
 def test_sigkill_during_checkpoint_save_keeps_the_previous_one(cache, tmp_path):
-    common = [*tiny(cache), "trainer.val_check_interval=1000", "data.val_fraction=0",
-              "callbacks.model_checkpoint.every_n_train_steps=2", "trainer.max_steps=6"]
+    common = [
+        *tiny(cache),
+        "trainer.val_check_interval=1000",
+        "data.val_fraction=0",
+        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "trainer.max_steps=6",
+    ]
     run = tmp_path / "run"
     # saves at step 2 (step file, last) and step 4 (step file, last): die inside the 4th
     killed = train(run, *common, check=False, kill=("save", 4))
@@ -119,8 +167,9 @@ def test_sigkill_during_checkpoint_save_keeps_the_previous_one(cache, tmp_path):
     last = run / "checkpoints" / "last.ckpt"
     ckpt = torch.load(last, weights_only=True)  # complete, not truncated
     assert ckpt["global_step"] == 2
-    assert torch.load(run / "checkpoints" / "step0000004.ckpt", weights_only=True)[
-        "global_step"] == 4
+    assert (
+        torch.load(run / "checkpoints" / "step0000004.ckpt", weights_only=True)["global_step"] == 4
+    )
     train(tmp_path / "resumed", *common, f"ckpt_path={last}")
     again = torch.load(tmp_path / "resumed" / "checkpoints" / "last.ckpt", weights_only=True)
     assert again["global_step"] == 6  # continued from step 2 to the end
@@ -128,8 +177,14 @@ def test_sigkill_during_checkpoint_save_keeps_the_previous_one(cache, tmp_path):
 
 def test_wandb_offline_run(cache, tmp_path):
     run = tmp_path / "run"
-    train(run, *tiny(cache), "logger=wandb", "trainer.max_steps=3", "trainer.log_every_n_steps=1",
-          "trainer.val_check_interval=1000")
+    train(
+        run,
+        *tiny(cache),
+        "logger=wandb",
+        "trainer.max_steps=3",
+        "trainer.log_every_n_steps=1",
+        "trainer.val_check_interval=1000",
+    )
     offline = list((run / "wandb").glob("offline-run-*"))
     assert offline, list(run.rglob("*"))[:20]
     assert list(offline[0].glob("*.wandb"))
@@ -137,8 +192,13 @@ def test_wandb_offline_run(cache, tmp_path):
 
 
 def test_user_error_is_one_line(tmp_path):
-    res = train(tmp_path / "run", "data=cache", f"data.cache_dir={tmp_path / 'nope'}",
-                "logger=none", check=False)
+    res = train(
+        tmp_path / "run",
+        "data=cache",
+        f"data.cache_dir={tmp_path / 'nope'}",
+        "logger=none",
+        check=False,
+    )
     assert res.returncode == 2
     assert res.stderr.strip().splitlines()[-1].startswith("error:")
     assert "no dataset cache" in res.stderr and "Traceback" not in res.stderr
@@ -148,8 +208,14 @@ def test_user_error_is_one_line(tmp_path):
 def test_ddp_on_two_cpu_processes(cache, tmp_path):
     """Lightning's DDP (trainer=ddp_cpu, 2 processes) trains and writes one run directory."""
     run = tmp_path / "run"
-    res = train(run, *tiny(cache), "trainer=ddp_cpu", "trainer.max_steps=2",
-                "trainer.val_check_interval=1000", "logger=csv")
+    res = train(
+        run,
+        *tiny(cache),
+        "trainer=ddp_cpu",
+        "trainer.max_steps=2",
+        "trainer.val_check_interval=1000",
+        "logger=csv",
+    )
     assert (run / "checkpoints" / "last.ckpt").exists()
     assert res.stdout.count("run directory:") == 1  # printed by rank 0 only
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]

@@ -28,11 +28,14 @@ def test_every_trainer_flag_is_in_the_config():
     assert keys - flags == set(), "conf/trainer/default.yaml names flags Trainer lacks"
 
 
-@pytest.mark.parametrize("override, attr, value", [
-    ("trainer.fast_dev_run=true", "fast_dev_run", True),
-    ("trainer.accumulate_grad_batches=3", "accumulate_grad_batches", 3),
-    ("trainer.limit_train_batches=5", "limit_train_batches", 5),
-])
+@pytest.mark.parametrize(
+    "override, attr, value",
+    [
+        ("trainer.fast_dev_run=true", "fast_dev_run", True),
+        ("trainer.accumulate_grad_batches=3", "accumulate_grad_batches", 3),
+        ("trainer.limit_train_batches=5", "limit_train_batches", 5),
+    ],
+)
 def test_lightning_flags_override_and_reach_the_trainer(override, attr, value, tmp_path):
     cfg = _trainer_cfg(override, f"paths.output_dir={tmp_path}", "deterministic=false")
     trainer = instantiate(cfg, logger=False)
@@ -42,8 +45,13 @@ def test_lightning_flags_override_and_reach_the_trainer(override, attr, value, t
 def test_a_bad_flag_value_is_one_line_before_any_data_work(tmp_path):
     from .test_bad_configs import _run
 
-    res = _run("nmb_lightning.train", "trainer.precision=banana", "logger=none",
-               f"data.data_dir={tmp_path / 'never'}", tmp=tmp_path)
+    res = _run(
+        "nmb_lightning.train",
+        "trainer.precision=banana",
+        "logger=none",
+        f"data.data_dir={tmp_path / 'never'}",
+        tmp=tmp_path,
+    )
     assert res.returncode == 2, res.stderr[-2000:]
     lines = [ln for ln in res.stderr.splitlines() if ln.startswith("error:")]
     assert lines == [lines[0]] and "trainer: Precision 'banana' is invalid" in lines[0]

@@ -48,8 +48,7 @@ def _motion_lines(n: int, value: str | None = None) -> str:
     rows = []
     for f in range(n):
         vals = [f * 0.01, 1.0, 0.0, f * 1.0, 0.0, 0.0, 5.0, 0.0, 0.0, -5.0, 0.0, 0.0]
-        rows.append(" ".join(value if (value and k == 4) else f"{v:g}" for k, v in
-                             enumerate(vals)))
+        rows.append(" ".join(value if (value and k == 4) else f"{v:g}" for k, v in enumerate(vals)))
     return "\n".join(rows) + "\n"
 
 
@@ -58,8 +57,13 @@ def good(frames: int = 40) -> str:
 
 
 def _chain(n_joints: int, frames: int = 40) -> str:
-    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 1 0",
-             "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"]
+    lines = [
+        "HIERARCHY",
+        "ROOT J0",
+        "{",
+        "OFFSET 0 1 0",
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
+    ]
     for j in range(1, n_joints):
         lines += [f"JOINT J{j}", "{", "OFFSET 0 0.1 0", "CHANNELS 3 Zrotation Yrotation Xrotation"]
     lines += ["End Site", "{", "OFFSET 0 0.1 0", "}"] + ["}"] * n_joints
@@ -76,15 +80,23 @@ def cases() -> list[tuple[str, bytes, str]]:
     out: list[tuple[str, str | bytes, str]] = [
         ("empty.bvh", "", "bvh"),
         ("garbage.bvh", bytes(rng.randrange(256) for _ in range(2048)), "bvh"),
-        ("not_utf8_name.bvh", g.replace("Spine", "Sp\udcffine").encode("utf-8",
-                                                                       "surrogateescape"), "bvh"),
+        (
+            "not_utf8_name.bvh",
+            g.replace("Spine", "Sp\udcffine").encode("utf-8", "surrogateescape"),
+            "bvh",
+        ),
         ("truncated_after_hierarchy.bvh", "HIERARCHY\n", "bvh"),
         ("truncated_in_root.bvh", g[: g.index("JOINT Spine")], "bvh"),
         ("truncated_before_motion.bvh", head, "bvh"),
         ("truncated_after_frames.bvh", head + "MOTION\nFrames: 40\n", "bvh"),
         ("truncated_mid_line.bvh", g[: len(g) - 200], "bvh"),
-        ("wrong_value_count.bvh", g.replace(_motion_lines(40).splitlines()[3],
-                                            _motion_lines(40).splitlines()[3] + " 1 2"), "bvh"),
+        (
+            "wrong_value_count.bvh",
+            g.replace(
+                _motion_lines(40).splitlines()[3], _motion_lines(40).splitlines()[3] + " 1 2"
+            ),
+            "bvh",
+        ),
         ("nan_values.bvh", GOOD.replace("{frames}", "40") + _motion_lines(40, "nan"), "bvh"),
         ("inf_values.bvh", GOOD.replace("{frames}", "40") + _motion_lines(40, "inf"), "bvh"),
         ("bad_number.bvh", g.replace("OFFSET 0.2 -0.1 0", "OFFSET 0.2 -0.1 zero"), "bvh"),
@@ -94,10 +106,20 @@ def cases() -> list[tuple[str, bytes, str]]:
         ("empty_joint_name.bvh", g.replace("JOINT LeftLeg", "JOINT"), "bvh"),
         ("extra_closing_brace.bvh", g.replace("MOTION", "}\nMOTION"), "bvh"),
         ("missing_closing_brace.bvh", g.replace("}\nMOTION", "MOTION", 1), "bvh"),
-        ("unknown_channel.bvh", g.replace("CHANNELS 3 Zrotation Yrotation Xrotation",
-                                          "CHANNELS 3 Zrotation Yrotation Wrotation", 1), "bvh"),
-        ("channel_count_mismatch.bvh", g.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation",
-                                                 1), "bvh"),
+        (
+            "unknown_channel.bvh",
+            g.replace(
+                "CHANNELS 3 Zrotation Yrotation Xrotation",
+                "CHANNELS 3 Zrotation Yrotation Wrotation",
+                1,
+            ),
+            "bvh",
+        ),
+        (
+            "channel_count_mismatch.bvh",
+            g.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation", 1),
+            "bvh",
+        ),
         ("no_motion_section.bvh", head.rstrip() + "\n", "bvh"),
         ("one_frame.bvh", good(1), "later"),
         ("absurd_offsets.bvh", g.replace("OFFSET 0 0.3 0", "OFFSET 0 1e30 0"), "later"),

@@ -18,22 +18,45 @@ from omegaconf import DictConfig, OmegaConf
 
 
 class OptunaSweeper(Sweeper):
-    def __init__(self, study_name: str, storage: str | None, direction: str = "minimize",
-                 objective: str = "val/loss", n_trials: int = 20, n_jobs: int = 1,
-                 sampler: Any = None, pruner: Any = None, params: Any = None,
-                 enqueue: Any = None, prune_on: str = "val/loss") -> None:
+    def __init__(
+        self,
+        study_name: str,
+        storage: str | None,
+        direction: str = "minimize",
+        objective: str = "val/loss",
+        n_trials: int = 20,
+        n_jobs: int = 1,
+        sampler: Any = None,
+        pruner: Any = None,
+        params: Any = None,
+        enqueue: Any = None,
+        prune_on: str = "val/loss",
+    ) -> None:
         from nmb_lightning.sweeps.optuna import StudyDriver
 
-        self.driver = StudyDriver(study_name, storage, direction, objective, n_trials, n_jobs,
-                                  sampler, pruner, params, enqueue, prune_on)
+        self.driver = StudyDriver(
+            study_name,
+            storage,
+            direction,
+            objective,
+            n_trials,
+            n_jobs,
+            sampler,
+            pruner,
+            params,
+            enqueue,
+            prune_on,
+        )
         self.config: DictConfig | None = None
         self.launcher = None
 
-    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
-              config: DictConfig) -> None:
+    def setup(
+        self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
+    ) -> None:
         self.config = config
         self.launcher = Plugins.instance().instantiate_launcher(
-            hydra_context=hydra_context, task_function=task_function, config=config)
+            hydra_context=hydra_context, task_function=task_function, config=config
+        )
 
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None

@@ -11,8 +11,11 @@ from hydra.core.config_search_path import ConfigSearchPath
 from hydra.plugins.search_path_plugin import SearchPathPlugin
 
 _SPEC = find_spec("nmb_lightning")  # found, not imported: the plugin scan stays cheap
-SWEEPS_DIR = (Path(_SPEC.origin).resolve().parent / "sweep_configs" if _SPEC and _SPEC.origin
-              else Path("/nonexistent"))
+SWEEPS_DIR = (
+    Path(_SPEC.origin).resolve().parent / "sweep_configs"
+    if _SPEC and _SPEC.origin
+    else Path("/nonexistent")
+)
 
 
 class NMBSweepsSearchPath(SearchPathPlugin):
