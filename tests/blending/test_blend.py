@@ -85,6 +85,14 @@ def test_schedules_change_the_transition_only(tiny_model, tmp_path):
     s, e = lin.result.timeline.transition
     assert not np.allclose(lin.result.alpha[s:e], ease.result.alpha[s:e])
     assert np.array_equal(lin.result.alpha[:s], ease.result.alpha[:s])
+    assert np.array_equal(lin.result.alpha[e:], ease.result.alpha[e:])
+    # the motion changes where the schedules differ; frames beyond the attention's reach of
+    # the transition (its temporal window, once per layer and step) are untouched
+    diff = np.abs(lin.result.features[0] - ease.result.features[0]).mean(axis=(1, 2))
+    reach = 31 * FAST["steps"]  # the tiny model has one layer
+    assert diff[s:e].mean() > 1e-3
+    far = np.r_[0 : max(s - reach, 0), min(e + reach, len(diff)) : len(diff)]
+    assert len(far) >= 10 and diff[far].max() < 1e-4
 
 
 @requires_shared

@@ -65,11 +65,7 @@ def _rot(n, seed=0):
     g = torch.Generator().manual_seed(seed)
     import roma
 
-    return (
-        roma.random_rotmat(n, dtype=torch.float64, device="cpu")
-        if False
-        else roma.rotvec_to_rotmat(torch.randn(n, 3, generator=g, dtype=torch.float64))
-    )
+    return roma.rotvec_to_rotmat(torch.randn(n, 3, generator=g, dtype=torch.float64))
 
 
 def test_swing_and_kabsch_solve_exact_cases():

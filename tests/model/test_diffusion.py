@@ -43,7 +43,30 @@ def test_cosine_schedule_values():
     assert s.respaced(30, "even").num_steps == 30
 
 
+def _textbook_ddim(model, x, alphas_cumprod, timesteps):
+    """Song et al.'s deterministic DDIM update, written out in numpy from the paper (eq. 12,
+    x0-parameterised), independently of the package's loop."""
+    x = x.numpy().copy()
+    for i in reversed(range(len(timesteps))):
+        a_t = alphas_cumprod[i]
+        a_prev = alphas_cumprod[i - 1] if i > 0 else 1.0
+        t = torch.full((x.shape[0],), int(timesteps[i]))
+        x0 = model(torch.from_numpy(x), t).numpy()
+        eps = (x - np.sqrt(a_t) * x0) / np.sqrt(1 - a_t)
+        x = np.sqrt(a_prev) * x0 + np.sqrt(1 - a_prev) * eps
+    return x
+
+
+def test_ddim_loop_matches_the_textbook_update(x):
+    s = NoiseSchedule.cosine()
+    for sched in (s, s.respaced(20), s.respaced(20, "even")):
+        want = _textbook_ddim(dummy, x, np.asarray(sched.alphas_cumprod), sched.timesteps)
+        np.testing.assert_allclose(ddim_sample_loop(dummy, x, sched).numpy(), want, rtol=1e-10)
+
+
 def test_golden_loops(x):
+    """Regression pins (recorded from this code) for the loops production runs; the textbook
+    and exactness tests around them say the values are right."""
     s = NoiseSchedule.cosine()
     assert ddim_sample_loop(dummy, x, s).sum().item() == pytest.approx(-7.976451224480575)
     assert ddim_invert_loop(dummy, x, s).sum().item() == pytest.approx(-8.940580105095913)

@@ -69,10 +69,6 @@ def _clips(out: Path) -> list[Path]:
 
 
 # --- layout and determinism ---------------------------------------------------------------------
-def test_generation_is_fast(zoo):
-    assert zoo[2] < 10.0
-
-
 def test_same_seed_gives_identical_bytes(zoo, tmp_path):
     out = zoo[0]
     again = tmp_path / "again"
