@@ -17,7 +17,7 @@ from .cli import CONFIG_DIR, run_user_task
 def run(cfg: DictConfig) -> int:
     from .data.anytop import import_anytop, is_anytop_dir
     from .data.preprocess import preprocess
-    from .data.zoo import ensure_zoo
+    from .zoo import ensure_zoo
 
     raw = Path(str(cfg.raw_dir)).expanduser()
     if str(cfg.raw_dir) == "zoo":

@@ -73,7 +73,7 @@ def zoo_cache(tmp_path_factory) -> Path:
     """The procedural zoo, preprocessed with zero name embeddings (mixed topologies, 14
     characters): what training and data tests run on where ../shared/data is absent too."""
     from nmb_lightning.data.preprocess import preprocess
-    from nmb_lightning.data.zoo import ensure_zoo
+    from nmb_lightning.zoo.folder import ensure_zoo
 
     root = tmp_path_factory.mktemp("zoo")
     out = root / "cache"

@@ -21,8 +21,8 @@ def synthetic_pair(target_joints: int = 48):
     from ..data.cache import CharacterRecord
     from ..data.stats import pooled_stats
     from ..motion import Character
-    from ..motion.synthetic import DEFAULT_CHARACTERS, build_rig, render
-    from ..motion.synthetic_render import rest_motion
+    from ..zoo.generate import DEFAULT_CHARACTERS, build_rig, render
+    from ..zoo.render import rest_motion
 
     rigs = [(s, build_rig(s)) for s in DEFAULT_CHARACTERS]
     spec, rig = min(rigs, key=lambda sr: abs(len(sr[1].names) - target_joints))

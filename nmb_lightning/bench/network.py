@@ -20,6 +20,33 @@ JOINTS = (8, 24, 48, 96, 143)
 FRAMES = (40, 112, 240)
 
 
+def pad_batch(batch, n_joints: int):
+    """The same batch with joints padded to ``n_joints`` (masks false, std 1)."""
+    import torch.nn.functional as F
+
+    extra = n_joints - batch.motion.shape[2]
+    if extra <= 0:
+        return batch
+    p = lambda t, *pad, v=0: F.pad(t, pad, value=v)  # noqa: E731
+    return type(batch)(
+        p(batch.motion, 0, 0, 0, extra),
+        p(batch.rest, 0, 0, 0, extra),
+        p(batch.names, 0, 0, 0, extra),
+        p(batch.relations, 0, extra, 0, extra),
+        p(batch.distances, 0, extra, 0, extra),
+        p(batch.mean, 0, 0, 0, extra),
+        p(batch.std, 0, 0, 0, extra, v=1.0),
+        p(batch.joint_mask, 0, extra),
+        batch.frame_mask,
+        batch.lengths,
+        batch.n_joints,
+        batch.crop_start,
+        batch.temporal_mask,
+        batch.characters,
+        batch.clips,
+    )
+
+
 def _threads() -> int:
     import torch
 
@@ -63,8 +90,6 @@ def _batch(n_joints: int, n_frames: int, batch: int = 1, pad_to: int | None = No
     ]
     b = collate_motion(samples)
     if pad_to:
-        from .train import pad_batch
-
         b = pad_batch(b, pad_to)
     return b
 

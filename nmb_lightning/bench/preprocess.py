@@ -36,7 +36,7 @@ def _preprocess_rate(raw: Path, repeats: int, workers: int, label: str) -> Resul
 @register("preprocess")
 def bench_preprocess(repeats: int) -> list[Result]:
     from ..data.datamodule import MotionDataModule
-    from ..data.zoo import ensure_zoo
+    from ..zoo import ensure_zoo
 
     repeats = max(3, repeats // 2)
     rows = [_preprocess_rate(shared_data_dir() / "truebones", repeats, 2, "truebones")]

@@ -16,33 +16,6 @@ from .motion import shared_data_dir
 JMAX = 143
 
 
-def pad_batch(batch, n_joints: int):
-    """The same batch with joints padded to ``n_joints`` (masks false, std 1)."""
-    import torch.nn.functional as F
-
-    extra = n_joints - batch.motion.shape[2]
-    if extra <= 0:
-        return batch
-    p = lambda t, *pad, v=0: F.pad(t, pad, value=v)  # noqa: E731
-    return type(batch)(
-        p(batch.motion, 0, 0, 0, extra),
-        p(batch.rest, 0, 0, 0, extra),
-        p(batch.names, 0, 0, 0, extra),
-        p(batch.relations, 0, extra, 0, extra),
-        p(batch.distances, 0, extra, 0, extra),
-        p(batch.mean, 0, 0, 0, extra),
-        p(batch.std, 0, 0, 0, extra, v=1.0),
-        p(batch.joint_mask, 0, extra),
-        batch.frame_mask,
-        batch.lengths,
-        batch.n_joints,
-        batch.crop_start,
-        batch.temporal_mask,
-        batch.characters,
-        batch.clips,
-    )
-
-
 def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
     import contextlib
     import os
@@ -54,6 +27,7 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
     from ..data.datamodule import MotionDataModule
     from ..lit import NMBLitModule
     from ..model import build_model
+    from .network import matmul_gflops, pad_batch
 
     torch.set_num_threads(int(os.environ.get("NMB_BENCH_TRAIN_THREADS", "2")))
     torch.manual_seed(0)
@@ -73,7 +47,6 @@ def _measure(cache_dir: str, padded: bool, repeats: int, out) -> None:
     )
     opt = module.configure_optimizers()
     module.train()
-    from .network import matmul_gflops
 
     times, flops = [], 0.0
     for k, b in enumerate(batches):
@@ -110,7 +83,7 @@ def _run(
 @register("train")
 def bench_train(repeats: int) -> list[Result]:
     from ..data.preprocess import preprocess
-    from ..data.zoo import ensure_zoo
+    from ..zoo import ensure_zoo
 
     repeats = max(2, min(repeats, 3))
     rows = []

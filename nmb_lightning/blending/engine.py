@@ -98,7 +98,7 @@ class BlendEngine:
         b = collate_motion(samples, self.window, self.tpose_row)
         return _to(b, self.device)
 
-    def schedule(self, steps: int) -> NoiseSchedule:
+    def noise_schedule(self, steps: int) -> NoiseSchedule:
         if steps == self.full.num_steps:
             return self.full
         try:
@@ -179,7 +179,7 @@ class BlendEngine:
                 )
         tl = Timeline(ref.n_frames, tgt.n_frames, overlap, mode)
         alpha = tl.alpha(schedule)
-        sched = self.schedule(steps)
+        sched = self.noise_schedule(steps)
         g = torch.Generator().manual_seed(int(seed))
         timings: dict[str, float] = {}
 

@@ -210,11 +210,8 @@ def _subject_from_bvh(
     if rest_file.resolve() != path.resolve():
         mine, rest = read_clip(path), read_clip(rest_file)
         same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
-    if same:
-        try:
-            return _prepared(path, folder, folder.name, trained, side_root, face_joints, embedder)
-        except _OtherSkeleton:
-            pass
+    if same:  # the folder's character (the criterion preprocessing applies: names, parents)
+        return _prepared(path, folder, folder.name, trained, side_root, face_joints, embedder)
     # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
     # its own first frame giving the rest pose
     alone = (
@@ -228,10 +225,6 @@ def _subject_from_bvh(
     if not link.exists():
         link.symlink_to(path.resolve())
     return _prepared(link, alone, path.stem, trained, side_root, face_joints, embedder, shown=path)
-
-
-class _OtherSkeleton(Exception):
-    pass
 
 
 def _prepared(
@@ -262,8 +255,6 @@ def _prepared(
     side_cache = open_cache(side)
     skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
     if path.name in skipped:  # the file's own problem first: it says the most
-        if "joints differ" in skipped[path.name]:
-            raise _OtherSkeleton()
         raise SubjectError(f"{shown}: {skipped[path.name]}")
     if name not in side_cache.characters:
         why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")

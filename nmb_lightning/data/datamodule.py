@@ -101,7 +101,7 @@ class MotionDataModule(L.LightningDataModule):
             return
         raw = Path(str(h.raw_dir)).expanduser()
         if h.raw_dir == "zoo":
-            from .zoo import ensure_zoo
+            from ..zoo import ensure_zoo
 
             raw = ensure_zoo(self.data_dir, h.zoo_seed)
         # A cache in the default location is ours to manage: one made by other settings or

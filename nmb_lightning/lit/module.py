@@ -64,7 +64,7 @@ class NMBLitModule(L.LightningModule):
         self.save_hyperparameters(ignore=["net", "optimizer", "scheduler"], logger=False)
         self.optimizer_factory, self.scheduler_factory = optimizer, scheduler
         self.net = torch.compile(net) if compile else net
-        self.schedule = NoiseSchedule.cosine(diffusion_steps)
+        self.noise_schedule = NoiseSchedule.cosine(diffusion_steps)
         self.lambda_rot = lambda_rot
         # What inference needs to rebuild the network alone (set by train.py), saved in every
         # checkpoint under "nmb" as plain data.
@@ -76,9 +76,9 @@ class NMBLitModule(L.LightningModule):
         x0 = batch.motion
         n = len(batch)
         dev = x0.device
-        t = torch.randint(0, self.schedule.num_steps, (n,), device=dev, generator=generator)
+        t = torch.randint(0, self.noise_schedule.num_steps, (n,), device=dev, generator=generator)
         noise = torch.randn(x0.shape, device=dev, generator=generator, dtype=x0.dtype)
-        x_t = self.schedule.q_sample(x0, t, noise)
+        x_t = self.noise_schedule.q_sample(x0, t, noise)
         cond = batch.condition()
         z = self.net.encode(x0, cond)
         x0_hat = self.net(x_t, t, cond, z)

@@ -71,13 +71,6 @@ class Skeleton:
     def levels(self) -> list[np.ndarray]:
         return depth_levels(self.parents)
 
-    @cached_property
-    def bone_lengths(self) -> np.ndarray:
-        """Length of each joint's incoming bone (root: 0)."""
-        lengths = np.linalg.norm(self.offsets, axis=-1)
-        lengths[0] = 0.0
-        return lengths
-
     def descendants(self, j: int) -> list[int]:
         """``j`` and every joint below it, in index order."""
         out, stack = [], [j]

@@ -105,10 +105,6 @@ def _instantiate(cfg: Any):
     return instantiate(cfg) if isinstance(cfg, (dict, DictConfig)) else cfg
 
 
-def default_storage(path: Path) -> str:
-    return f"sqlite:///{Path(path).resolve()}"
-
-
 class StudyDriver:
     """The sweep loop, independent of Hydra's plugin classes (which only delegate here)."""
 

@@ -19,7 +19,7 @@ from nmb_lightning.motion.reconstruct import (
     reconstruct,
     to_original_space,
 )
-from nmb_lightning.motion.synthetic import generate_zoo
+from nmb_lightning.zoo.generate import generate_zoo
 
 
 def test_schedules():

@@ -41,7 +41,7 @@ def test_numpy_crossfade_matches_blender_on_chicken(shared_data):
 
 
 def test_numpy_crossfade_matches_blender_on_the_zoo(tmp_path):
-    from nmb_lightning.motion.synthetic import generate_zoo
+    from nmb_lightning.zoo.generate import generate_zoo
 
     generate_zoo(tmp_path, seed=0, frames_scale=0.3)
     ch = Character.from_rest_clip(

@@ -42,7 +42,7 @@ def test_canonical_chicken_opens_in_blender(shared_data, tmp_path):
 def test_reconstructed_blend_output_opens_in_blender(tmp_path):
     """What the blend CLI writes (IK reconstruction, canonical and original space) imports."""
     from nmb_lightning.motion.reconstruct import canonical_motion, reconstruct, to_original_space
-    from nmb_lightning.motion.synthetic import generate_zoo
+    from nmb_lightning.zoo.generate import generate_zoo
 
     zoo = tmp_path / "zoo"
     generate_zoo(zoo, seed=0, frames_scale=0.3)

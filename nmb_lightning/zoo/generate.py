@@ -8,7 +8,7 @@ creatures of five topology families, plus ``characters.tsv`` (groups), ``face_jo
 set, are exact references: ``ground_truth/`` holds such retargeting and blending clips, indexed
 in ``ground_truth/index.json``.
 
-Command line: ``python -m nmb_lightning.motion.synthetic OUT_DIR [--seed N]``.
+Command line: ``python -m nmb_lightning.zoo.generate OUT_DIR [--seed N]``.
 """
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..motion.bvh import save_bvh
+from ..motion.motion import Motion
 from ..utils.fs import atomic_write_text
-from .bvh import save_bvh
-from .motion import Motion
-from .synthetic_gaits import DEFAULT_GAITS, MOTIONS, GaitParams, jitter, make_tracks
-from .synthetic_render import FRAME_TIME, render_tracks, rest_motion
-from .synthetic_rigs import CharacterSpec, Rig, build_rig
+from .gaits import DEFAULT_GAITS, MOTIONS, GaitParams, jitter, make_tracks
+from .render import FRAME_TIME, render_tracks, rest_motion
+from .rigs import CharacterSpec, Rig, build_rig
 
 __all__ = [
     "DEFAULT_CHARACTERS",
@@ -502,7 +502,7 @@ def _write_json(path: Path, obj: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: generate the zoo into a folder and print a one-line summary."""
     parser = argparse.ArgumentParser(
-        prog="python -m nmb_lightning.motion.synthetic",
+        prog="python -m nmb_lightning.zoo.generate",
         description="Write the procedural creature zoo.",
     )
     parser.add_argument("out_dir", help="folder to write (created if needed)")

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .motion import POSITION_CHANNELS
+from ..motion.motion import POSITION_CHANNELS
 
 ROOT_CHANNELS = (*POSITION_CHANNELS, "Zrotation", "Xrotation", "Yrotation")
 JOINT_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
@@ -57,7 +57,7 @@ class CharacterSpec:
     cadence: float = 1.0  # step-rate multiplier (small creatures step faster)
     wingbeat: float = 2.0  # wing beats per second
     sway_gain: float = 1.0  # amplitude multiplier of spine/tail swing
-    walk_pattern: str = "alternate"  # leg phasing of walks (see synthetic_gaits.leg_offsets)
+    walk_pattern: str = "alternate"  # leg phasing of walks (see gaits.leg_offsets)
     run_pattern: str = "alternate"
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from nmb_lightning.data.datamodule import MotionDataModule
-from nmb_lightning.data.zoo import ensure_zoo
+from nmb_lightning.zoo.folder import ensure_zoo
 
 
 def test_zoo_generates_preprocesses_and_loads(tmp_path):
@@ -36,8 +36,8 @@ def test_zoo_generates_preprocesses_and_loads(tmp_path):
 def test_a_zoo_of_an_older_generator_is_regenerated(tmp_path, capsys):
     import json
 
-    from nmb_lightning.data.zoo import ZOO_MARKER, zoo_raw_dir
-    from nmb_lightning.motion.synthetic import VERSION
+    from nmb_lightning.zoo.folder import ZOO_MARKER, zoo_raw_dir
+    from nmb_lightning.zoo.generate import VERSION
 
     old = zoo_raw_dir(tmp_path, seed=0)
     old.mkdir(parents=True)

@@ -22,7 +22,7 @@ def ensure_zoo(data_dir: Path, seed: int = 0) -> Path:
     It is generated into a temporary sibling and renamed into place, so an interrupted
     generation never leaves a partial zoo that looks complete.
     """
-    from ..motion.synthetic import VERSION, generate_zoo
+    from .generate import VERSION, generate_zoo
 
     target = zoo_raw_dir(data_dir, seed)
     marker = target / ZOO_MARKER

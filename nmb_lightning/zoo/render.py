@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import forward_kinematics
-from .motion import Motion
-from .rotations import axis_rotation, euler_to_matrix, yaw_matrix
-from .synthetic_gaits import Tracks, smoothstep
-from .synthetic_rigs import Leg, Rig
+from ..motion.kinematics import forward_kinematics
+from ..motion.motion import Motion
+from ..motion.rotations import axis_rotation, euler_to_matrix, yaw_matrix
+from .gaits import Tracks, smoothstep
+from .rigs import Leg, Rig
 
 FRAME_TIME = 0.0333333  # Truebones' 30 fps, as their files write it
 REACH = 0.95  # fraction of a leg's length the IK is planned to use at most

@@ -19,7 +19,7 @@ from nmb_lightning.motion import (
     resolve_face_joints,
     save_bvh,
 )
-from nmb_lightning.motion.synthetic import (
+from nmb_lightning.zoo.generate import (
     DEFAULT_CHARACTERS,
     MOTIONS,
     CharacterSpec,
@@ -309,7 +309,7 @@ def test_local_rotations_are_continuous_in_every_zoo_file(zoo):
 
 def test_branch_continuity_keeps_every_position():
     from nmb_lightning.motion.kinematics import forward_kinematics
-    from nmb_lightning.motion.synthetic_render import continuous_branches
+    from nmb_lightning.zoo.render import continuous_branches
 
     rng = np.random.default_rng(0)
     parents = np.array([-1, 0, 1, 2])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .synthetic_rigs import Rig
+from .rigs import Rig
 
 
 @dataclass(frozen=True)
