@@ -12,24 +12,19 @@ import pytest
 from .conftest import REPO
 
 
-def test_ruff_check_is_clean():
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["check", "nmb_lightning", "tests", "sweeps"],
+        ["format", "--check", "nmb_lightning", "tests"],
+    ],
+    ids=["check", "format"],
+)
+def test_ruff_is_clean(command):
     if importlib.util.find_spec("ruff") is None:
         pytest.skip("ruff is not installed (pip install -e '.[test]')")
     res = subprocess.run(
-        [sys.executable, "-m", "ruff", "check", "nmb_lightning", "tests", "sweeps"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-1000:]
-
-
-def test_ruff_format_is_clean():
-    if importlib.util.find_spec("ruff") is None:
-        pytest.skip("ruff is not installed (pip install -e '.[test]')")
-    res = subprocess.run(
-        [sys.executable, "-m", "ruff", "format", "--check", "nmb_lightning", "tests"],
+        [sys.executable, "-m", "ruff", *command],
         cwd=REPO,
         capture_output=True,
         text=True,
