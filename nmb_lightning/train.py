@@ -32,13 +32,13 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     the trained characters' normalisation included (a raw BVH of one of them blends without
     the training cache)."""
     from . import __version__
-    from .model.inference_config import CharacterStats, InferenceConfig
+    from .model.inference_config import InferenceConfig, TrainedCharacter
 
     net = OmegaConf.to_container(cfg.model.net, resolve=True)
     net.pop("_target_", None)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     chars = {
-        name: CharacterStats(
+        name: TrainedCharacter(
             tuple(rec.joint_names),
             tuple(int(p) for p in rec.arrays["parents"]),
             rec.arrays["mean"],

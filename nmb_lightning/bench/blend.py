@@ -17,7 +17,7 @@ FRAMES_EACH, OVERLAP = 71, 30  # 71 + 71 - 30 = 112 output frames
 def synthetic_pair(target_joints: int = 48):
     """Two clips (walk, run) of the zoo character nearest ``target_joints`` joints, as
     blending subjects with their own statistics and zero name embeddings."""
-    from ..blending.subjects import CharacterData, Subject
+    from ..blending.subjects import CharacterConditions, Subject
     from ..data.cache import CharacterRecord
     from ..data.stats import pooled_stats
     from ..motion import Character
@@ -55,7 +55,7 @@ def synthetic_pair(target_joints: int = 48):
         "",
         arrays,
     )
-    data = CharacterData(
+    data = CharacterConditions(
         spec.name,
         rec,
         np.zeros((len(skel.names), 384), np.float32),

@@ -18,7 +18,7 @@ from ..motion.reconstruct import (
     to_original_space,
 )
 from ..utils.fs import atomic_write_text
-from .subjects import CharacterData
+from .subjects import CharacterConditions
 
 SPACES = ("canonical", "original")
 
@@ -32,7 +32,7 @@ class Exported:
 
 def features_to_motion(
     features: np.ndarray,
-    character: CharacterData,
+    character: CharacterConditions,
     *,
     frame_time: float,
     mode: str = "hybrid",

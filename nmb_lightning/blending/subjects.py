@@ -17,13 +17,13 @@ import numpy as np
 
 from ..data.cache import CharacterRecord, MotionCache, open_cache
 from ..data.stats import normalize
-from ..model.inference_config import CharacterStats, trained_stats
+from ..model.inference_config import TrainedCharacter, trained_stats
 
 REST_ONLY_FRAMES = 2
 
 
 @dataclass
-class CharacterData:
+class CharacterConditions:
     """A character's conditions in the model's normalisation."""
 
     name: str
@@ -48,7 +48,7 @@ class CharacterData:
     def offsets(self) -> np.ndarray:
         return self.record.arrays["offsets"]
 
-    def same_skeleton(self, other: CharacterData) -> bool:
+    def same_skeleton(self, other: CharacterConditions) -> bool:
         return self.record.joint_names == other.record.joint_names and np.array_equal(
             self.parents, other.parents
         )
@@ -59,7 +59,7 @@ class Subject:
     """One clip (un-normalised features (T, J, 13)) on one character; ``clip`` None for a
     rest pose only."""
 
-    character: CharacterData
+    character: CharacterConditions
     features: np.ndarray
     clip: str | None
     frame_time: float
@@ -94,22 +94,22 @@ class SubjectError(ValueError):
 
 
 def character_data(
-    cache: MotionCache, name: str, trained: Mapping[str, CharacterStats] | None = None
-) -> CharacterData:
+    cache: MotionCache, name: str, trained: Mapping[str, TrainedCharacter] | None = None
+) -> CharacterConditions:
     """A cached character's conditions; ``trained``: the model's characters, whose
     normalisation wins for the same skeleton (a side cache of a trained character's BVH)."""
     rec = cache.characters[name]
     stats = trained_stats(trained or {}, name, rec.joint_names, rec.arrays["parents"])
     mean, std = (stats.mean, stats.std) if stats else (rec.arrays["mean"], rec.arrays["std"])
-    return CharacterData(
+    return CharacterConditions(
         name, rec, cache.name_embeddings(name), mean.astype(np.float32), std.astype(np.float32)
     )
 
 
-def cache_stats(cache: MotionCache) -> dict[str, CharacterStats]:
+def cache_stats(cache: MotionCache) -> dict[str, TrainedCharacter]:
     """A cache's characters as training statistics (checkpoints that do not carry theirs)."""
     return {
-        n: CharacterStats(
+        n: TrainedCharacter(
             tuple(r.joint_names),
             tuple(int(p) for p in r.arrays["parents"]),
             r.arrays["mean"],
@@ -124,7 +124,7 @@ def cached_subject(
     character: str,
     stem: str,
     *,
-    data: CharacterData | None = None,
+    data: CharacterConditions | None = None,
     source: str | None = None,
 ) -> Subject:
     """A clip of the cache as a subject (``data``: the character's conditions, if at hand)."""
@@ -155,7 +155,7 @@ def load_subject(
     cache: MotionCache | None,
     *,
     side_cache_root: Path,
-    trained: Mapping[str, CharacterStats] | None = None,
+    trained: Mapping[str, TrainedCharacter] | None = None,
     face_joints: list[str] | None = None,
     embedder: str = "minilm",
 ) -> Subject:
@@ -193,7 +193,7 @@ def load_subject(
 
 def _subject_from_bvh(
     path: Path,
-    trained: Mapping[str, CharacterStats],
+    trained: Mapping[str, TrainedCharacter],
     side_root: Path,
     face_joints: list[str] | None,
     embedder: str,
@@ -231,7 +231,7 @@ def _prepared(
     path: Path,
     folder: Path,
     name: str,
-    trained: Mapping[str, CharacterStats],
+    trained: Mapping[str, TrainedCharacter],
     side_root: Path,
     face_joints: list[str] | None,
     embedder: str,
@@ -267,7 +267,7 @@ def _prepared(
 
 def subject_from_raw(
     path: Path,
-    data: CharacterData,
+    data: CharacterConditions,
     raw_dir: Path,
     *,
     face_joints: list[str] | None = None,

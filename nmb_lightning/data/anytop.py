@@ -26,8 +26,8 @@ from .cache import (
 )
 from .names import clean_joint_name, make_embedder
 from .preprocess import (
-    CharacterResult,
     PreprocessError,
+    PreprocessOutcome,
     Summary,
     _check_out_dir,
     _update_name_embeddings,
@@ -91,7 +91,7 @@ def import_anytop(
             clips.append(ClipRecord(f.stem, len(x), f"motions/{f.name}", (0, len(x) + 1), 1 / 24))
             feats.append(x)
         if not clips:
-            results.append(CharacterResult(name, "empty", skipped=skipped, reason="no clip fits"))
+            results.append(PreprocessOutcome(name, "empty", skipped=skipped, reason="no clip fits"))
             continue
         mean, std = (
             (np.asarray(c["mean"]), np.asarray(c["std"])) if "mean" in c else (pooled_stats(feats))
@@ -127,7 +127,7 @@ def import_anytop(
         write_character(out_dir, rec)
         good[name] = digest
         results.append(
-            CharacterResult(
+            PreprocessOutcome(
                 name, "done", len(clips), sum(len(x) for x in feats), skipped, input_hash=digest
             )
         )

@@ -71,7 +71,7 @@ class PreprocessError(RuntimeError):
 
 
 @dataclass
-class CharacterResult:
+class PreprocessOutcome:
     name: str
     status: str  # "done" | "up to date" | "empty" | "failed"
     clips: int = 0
@@ -85,7 +85,7 @@ class CharacterResult:
 @dataclass
 class Summary:
     out_dir: Path
-    results: list[CharacterResult]
+    results: list[PreprocessOutcome]
     seconds: float
     changed: bool
     job_seconds: float = 0.0  # wall time of the per-character work (no model loading)
@@ -226,7 +226,7 @@ class _Job:
     strict: bool
 
 
-def process_character(job: _Job) -> CharacterResult:
+def process_character(job: _Job) -> PreprocessOutcome:
     t0 = time.perf_counter()
     extra = {
         "settings": job.settings,
@@ -243,7 +243,7 @@ def process_character(job: _Job) -> CharacterResult:
         except CacheError:
             old = None
         if old is not None and old.input_hash == digest:
-            return CharacterResult(
+            return PreprocessOutcome(
                 job.name,
                 "up to date",
                 len(old.clips),
@@ -253,7 +253,7 @@ def process_character(job: _Job) -> CharacterResult:
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
         shutil.rmtree(cdir)
-    result = CharacterResult(job.name, "done", input_hash=digest)
+    result = PreprocessOutcome(job.name, "done", input_hash=digest)
 
     def rel(p: Path) -> str:
         return str(p.relative_to(job.raw_dir))
@@ -350,7 +350,7 @@ def process_character(job: _Job) -> CharacterResult:
     return result
 
 
-def _empty(result: CharacterResult, reason: str, t0: float) -> CharacterResult:
+def _empty(result: PreprocessOutcome, reason: str, t0: float) -> PreprocessOutcome:
     result.status, result.reason = "empty", reason
     result.seconds = time.perf_counter() - t0
     return result
@@ -424,7 +424,11 @@ def preprocess(
 
 
 def build_manifest(
-    settings: dict, raw_dir: Path, subset: str, results: list[CharacterResult], good: dict[str, str]
+    settings: dict,
+    raw_dir: Path,
+    subset: str,
+    results: list[PreprocessOutcome],
+    good: dict[str, str],
 ) -> dict:
     """The cache's manifest: what made it, which characters it holds (name → input hash) and
     what was skipped."""
@@ -466,7 +470,7 @@ def _check_out_dir(out_dir: Path, settings: dict, overwrite: bool) -> dict | Non
     return old
 
 
-def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[CharacterResult]:
+def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[PreprocessOutcome]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     bar = Progress(
@@ -477,7 +481,7 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[CharacterR
         disable=not progress,
         transient=True,
     )
-    results: list[CharacterResult] = []
+    results: list[PreprocessOutcome] = []
     with bar:
         task = bar.add_task("chars", total=len(jobs), name="")
         if workers <= 1 or len(jobs) == 1:

@@ -12,7 +12,7 @@ import numpy as np
 from ..blending.engine import BlendEngine
 from ..blending.export import features_to_motion
 from ..blending.schedules import Schedule
-from ..blending.subjects import CharacterData, Subject, cached_subject, character_data
+from ..blending.subjects import CharacterConditions, Subject, cached_subject, character_data
 from ..blending.timeline import Timeline
 from ..data.cache import MotionCache
 from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, flatten_positions
@@ -52,8 +52,8 @@ class EvalConfig:
 
 
 @dataclass
-class _Char:
-    data: CharacterData
+class _GroundTruthPool:
+    data: CharacterConditions
     clips: dict[str, np.ndarray]  # stem -> metric positions (T, D)
     jerk: float
     intra_div: float
@@ -82,13 +82,13 @@ class Evaluator:
             raise ValueError("fid_ckpt must be an NMB checkpoint: its encoder defines FID")
         self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
         self.fid_engine = fid_engine or engine
-        self._chars: dict[str, _Char] = {}
+        self._chars: dict[str, _GroundTruthPool] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
         # input clips' codes, shared by methods: (own encoder?, source) -> (T, d)
         self._codes: dict[tuple[bool, str], np.ndarray] = {}
 
     # --- ground truth ------------------------------------------------------------------------
-    def character(self, name: str) -> _Char:
+    def character(self, name: str) -> _GroundTruthPool:
         if name not in self._chars:
             data = character_data(self.cache, name)
             names = data.record.joint_names
@@ -102,7 +102,7 @@ class Evaluator:
             }
             rng = np.random.default_rng(self.cfg.seed)
             jerks = [F.jerk(x) for x in clips.values()]
-            self._chars[name] = _Char(
+            self._chars[name] = _GroundTruthPool(
                 data,
                 clips,
                 float(np.nanmean(jerks)) if jerks else float("nan"),

@@ -16,7 +16,7 @@ import torch
 
 
 @dataclass(frozen=True)
-class CharacterStats:
+class TrainedCharacter:
     """A trained character's skeleton signature and z-score statistics (J, 13): what a raw BVH
     of that character needs to be normalised as the model was trained."""
 
@@ -40,7 +40,7 @@ class CharacterStats:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> CharacterStats:
+    def from_dict(cls, d: Mapping) -> TrainedCharacter:
         def arr(v) -> np.ndarray:
             return (v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v)).astype(np.float32)
 
@@ -65,7 +65,7 @@ class InferenceConfig:
     cache_dir: str | None = None  # the training cache, where it was (an override wins)
     data_dir: str | None = None
     code_version: str = ""
-    characters: dict[str, CharacterStats] = field(default_factory=dict)
+    characters: dict[str, TrainedCharacter] = field(default_factory=dict)
     source: dict = field(default_factory=dict)  # e.g. a converted reference checkpoint's file
 
     def to_dict(self) -> dict:
@@ -80,17 +80,17 @@ class InferenceConfig:
         known = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in known and v is not None}
         kw["characters"] = {
-            n: CharacterStats.from_dict(c) for n, c in (d.get("characters") or {}).items()
+            n: TrainedCharacter.from_dict(c) for n, c in (d.get("characters") or {}).items()
         }
         return cls(**kw)
 
 
 def trained_stats(
-    characters: Mapping[str, CharacterStats],
+    characters: Mapping[str, TrainedCharacter],
     name: str,
     joint_names: list[str] | tuple[str, ...],
     parents,
-) -> CharacterStats | None:
+) -> TrainedCharacter | None:
     """The training statistics of a skeleton: by character name, else the one trained
     character with exactly these joints and parents; None for an unseen skeleton."""
     c = characters.get(name)
@@ -100,4 +100,4 @@ def trained_stats(
     return hits[0] if len(hits) == 1 else None
 
 
-__all__ = ["CharacterStats", "InferenceConfig", "trained_stats"]
+__all__ = ["TrainedCharacter", "InferenceConfig", "trained_stats"]

@@ -31,7 +31,7 @@ class FaceJointsError(ValueError):
 
 
 @dataclass(frozen=True)
-class CharacterInfo:
+class TruebonesEntry:
     """One row of the Truebones character table."""
 
     name: str
@@ -53,12 +53,12 @@ def _packaged(name: str) -> str:
 
 
 @lru_cache(maxsize=1)
-def truebones_characters() -> dict[str, CharacterInfo]:
+def truebones_characters() -> dict[str, TruebonesEntry]:
     """The 70 Truebones Zoo characters (spec G.1/G.5), keyed by folder name."""
     out = {}
     for r in _rows(_packaged("truebones_characters.tsv")):
         idx = tuple(int(v) for v in r["face_indices"].split(","))
-        out[r["character"]] = CharacterInfo(
+        out[r["character"]] = TruebonesEntry(
             r["character"],
             r["group"],
             idx,
@@ -69,7 +69,7 @@ def truebones_characters() -> dict[str, CharacterInfo]:
     return out
 
 
-def character_info(name: str | None) -> CharacterInfo | None:
+def character_info(name: str | None) -> TruebonesEntry | None:
     return truebones_characters().get(name) if name else None
 
 
