@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data.cache import CharacterRecord, MotionCache, open_cache
-from ..data.stats import normalize
+from ..data.dataset import model_sample
 from ..model.inference_config import TrainedCharacter, trained_stats
 
 REST_ONLY_FRAMES = 2
@@ -72,21 +72,19 @@ class Subject:
 
     def sample(self, features: np.ndarray | None = None) -> dict:
         """A dataset-style sample (normalised) for :func:`~nmb_lightning.data.collate_motion`."""
-        c = self.character
-        x = self.features if features is None else features
-        return {
-            "motion": normalize(x, c.mean, c.std).astype(np.float32),
-            "rest": normalize(c.arrays["rest_features"], c.mean, c.std).astype(np.float32),
-            "names": c.names,
-            "mean": c.mean,
-            "std": c.std,
-            "relations": c.arrays["relations"].astype(np.int64),
-            "distances": c.arrays["distances"].astype(np.int64),
-            "crop_start": 0,
-            "character": c.name,
-            "clip": self.clip or "<rest pose>",
-            "source": self.source or c.name,
-        }
+        c, a = self.character, self.character.arrays
+        return model_sample(
+            self.features if features is None else features,
+            a["rest_features"],
+            c.names,
+            c.mean,
+            c.std,
+            a["relations"],
+            a["distances"],
+            character=c.name,
+            clip=self.clip or "<rest pose>",
+            source=self.source or c.name,
+        )
 
 
 class SubjectError(ValueError):

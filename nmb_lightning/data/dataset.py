@@ -108,16 +108,48 @@ class MotionDataset(Dataset):
                 sample = remove_joints(sample, rng, snake=st["snake"])
             else:
                 sample = add_joint(sample, rng, self.max_joints)
-        mean, std = sample["mean"], sample["std"]
-        return {
-            "motion": normalize(sample["motion"], mean, std).astype(np.float32),
-            "rest": normalize(sample["rest"], mean, std).astype(np.float32),
-            "names": sample["names"],
-            "mean": mean,
-            "std": std,
-            "relations": sample["relations"],
-            "distances": sample["distances"],
-            "crop_start": start,
-            "character": ref.character,
-            "clip": ref.stem,
-        }
+        return model_sample(
+            sample["motion"],
+            sample["rest"],
+            sample["names"],
+            sample["mean"],
+            sample["std"],
+            sample["relations"],
+            sample["distances"],
+            character=ref.character,
+            clip=ref.stem,
+            crop_start=start,
+        )
+
+
+def model_sample(
+    motion: np.ndarray,
+    rest: np.ndarray,
+    names: np.ndarray,
+    mean: np.ndarray,
+    std: np.ndarray,
+    relations: np.ndarray,
+    distances: np.ndarray,
+    *,
+    character: str,
+    clip: str,
+    crop_start: int = 0,
+    source: str | None = None,
+) -> dict:
+    """The sample :func:`~nmb_lightning.data.collate_motion` batches, written in one place for
+    training and inference: motion and rest pose z-scored with the character's statistics."""
+    out = {
+        "motion": normalize(motion, mean, std).astype(np.float32),
+        "rest": normalize(rest, mean, std).astype(np.float32),
+        "names": names,
+        "mean": mean,
+        "std": std,
+        "relations": np.asarray(relations, dtype=np.int64),
+        "distances": np.asarray(distances, dtype=np.int64),
+        "crop_start": crop_start,
+        "character": character,
+        "clip": clip,
+    }
+    if source is not None:
+        out["source"] = source
+    return out
