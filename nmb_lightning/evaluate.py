@@ -10,18 +10,44 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import hydra
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from .cli import CONFIG_DIR, set_threads
 
+if TYPE_CHECKING:
+    from .blending import LoadedModel
+
 
 def evaluate(cfg: DictConfig) -> dict:
+    """The protocol on ``cfg.ckpt_path`` (the CLI's task): load the model, then
+    :func:`evaluate_model`."""
+    from .blending import load_checkpoint
+
+    for s in cfg.settings:  # before any loading: a typo costs nothing
+        _check_setting(s)
+    return evaluate_model(load_checkpoint(cfg.ckpt_path, cfg.device), cfg)
+
+
+def _check_setting(s: str) -> None:
+    from .evaluation import SETTINGS
+
+    if s not in SETTINGS:
+        raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
+
+
+def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
+    """The one evaluation path (the CLI, training's ``evaluate=``): every setting and method
+    of ``cfg`` on a loaded model, on ``cfg.cache_dir`` or its training cache, on
+    ``cfg.device``; writes ``metrics.json``/``.md`` (and the frames reports draw) into
+    ``cfg.out_dir``."""
     from .blending import Schedule, load_checkpoint, make_engine
+    from .data.cache import save_npz
     from .evaluation import (
         METHODS,
-        SETTINGS,
         EvalConfig,
         Evaluator,
         evaluate_pairs,
@@ -30,12 +56,11 @@ def evaluate(cfg: DictConfig) -> dict:
         read_pairs,
         write_pairs,
     )
+    from .evaluation.protocol import STRIP_FILE
     from .utils.fs import atomic_write_text
 
     for s in cfg.settings:
-        if s not in SETTINGS:
-            raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
-    model = load_checkpoint(cfg.ckpt_path, cfg.device)
+        _check_setting(s)
     spacing = cfg.get("spacing", "ddim")
     cache = model.open_cache(cfg.cache_dir, required=True)
     anytop = None
@@ -84,14 +109,17 @@ def evaluate(cfg: DictConfig) -> dict:
             methods = [m for m in methods if m != "anytop"]
         for method in methods:
             results.append(evaluate_pairs(ev, setting, method, pairs, progress))
+    strips = [r.pop("_strip") for r in results if "_strip" in r]
+    if strips:  # the first NMB output's frames: what reports draw, without the model
+        save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
     table = format_table(results)
     from .sweeps.jobs import provenance
 
     record = {
         **provenance("nmb_lightning.evaluate"),
-        "checkpoint": str(cfg.ckpt_path),
+        "checkpoint": str(model.path),
         "anytop_checkpoint": cfg.anytop_ckpt,
-        "fid_checkpoint": str(cfg.get("fid_ckpt") or cfg.ckpt_path),
+        "fid_checkpoint": str(cfg.get("fid_ckpt") or model.path),
         "cache": str(cache.root),
         "config": OmegaConf.to_container(cfg, resolve=True),
         "results": results,
@@ -121,6 +149,15 @@ def evaluate(cfg: DictConfig) -> dict:
     print(table)
     print(f"\nwrote {out / 'metrics.json'}")
     return record
+
+
+def evaluation_config(options: DictConfig | dict | None = None, **values) -> DictConfig:
+    """conf/evaluate.yaml with ``options`` (e.g. a training run's ``evaluate=``) and
+    ``values`` merged over it, for callers that are not the evaluate CLI."""
+    base = OmegaConf.load(Path(CONFIG_DIR) / "evaluate.yaml")
+    for key in ("defaults", "hydra"):
+        base.pop(key, None)
+    return OmegaConf.merge(base, options or {}, values)
 
 
 def format_probes(p: dict) -> str:

@@ -121,20 +121,15 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
 
 def _evaluate_run(cfg: DictConfig, out: Path) -> dict[str, float]:
-    """The evaluation protocol on this run's last checkpoint (``evaluate=`` options merged into
-    conf/evaluate.yaml); metrics.json lands in the run directory, beside .hydra/."""
-    from .evaluate import evaluate, flat_metrics
+    """The evaluation protocol on this run's last checkpoint, through the evaluate CLI's own
+    path (its config with this run's ``evaluate=`` options); metrics.json lands in the run
+    directory, beside .hydra/."""
+    from .blending import load_checkpoint
+    from .evaluate import evaluate_model, evaluation_config, flat_metrics
 
-    base = OmegaConf.load(Path(CONFIG_DIR) / "evaluate.yaml")
-    for key in ("defaults", "hydra"):
-        base.pop(key, None)
-    ecfg = OmegaConf.merge(
-        base,
-        {"paths": cfg.paths},
-        cfg.evaluate or {},
-        {"ckpt_path": str(out / "checkpoints" / "last.ckpt"), "out_dir": str(out)},
-    )
-    return flat_metrics(evaluate(ecfg))
+    ckpt = out / "checkpoints" / "last.ckpt"
+    ecfg = evaluation_config(cfg.evaluate, paths=cfg.paths, ckpt_path=str(ckpt), out_dir=str(out))
+    return flat_metrics(evaluate_model(load_checkpoint(ckpt, ecfg.device), ecfg))
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")

@@ -30,6 +30,7 @@ METHODS = {
     "retarget": ("ours_ddpm",),
 }
 MIN_GT = 20  # GT clips must be longer than this (F.2)
+STRIP_FILE = "blend_strip.npz"  # an evaluation's first NMB output frames, drawn by reports
 
 
 @dataclass
@@ -170,6 +171,7 @@ class Evaluator:
         alpha = tl.alpha(cfg.schedule)
         names = ref.character.record.joint_names
         outputs: list[tuple[np.ndarray, np.ndarray]] = []  # (metric positions, features)
+        first = None  # the model's first sample, (T, J, 3) positions
         s, e = tl.transition if setting != "retarget" else (0, tl.n_out)
         if method == "gt":
             if setting != "in_skel":
@@ -209,6 +211,8 @@ class Evaluator:
                         mode=cfg.reconstruction,
                     )
                     pos = positions_of(ex.motion)
+                if k == 0:
+                    first = pos  # (T, J, 3): what a report draws of this pair
                 outputs.append((flatten_positions(pos, names), res.features[k]))
         feats = [f for _, f in outputs]
         gen_codes, ref_codes = self._fid_codes(setting, ref, tgt, tl, feats, own=False)
@@ -224,6 +228,8 @@ class Evaluator:
             "ref_codes": ref_codes,
             "seconds": time.perf_counter() - t0,
         }
+        if first is not None:
+            rec["positions"] = first
         if self.common_fid:
             rec["gen_codes_own"], rec["ref_codes_own"] = self._fid_codes(
                 setting, ref, tgt, tl, feats, own=True
@@ -248,6 +254,7 @@ def evaluate_pairs(
         metrics["fid_own"] = FID()
     per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     seconds = []
+    strip = None
     for k, (r, t) in enumerate(pairs):
         ref, tgt = ev.subject(r), ev.subject(t)
         rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k)
@@ -266,11 +273,18 @@ def evaluate_pairs(
             if j == 0:  # the breakdown scores each pair by its first sample
                 for key in ("proximity", "jerk_ratio"):
                     char_vals[key].append(metrics[key].last())
+        if k == 0 and "positions" in rec:  # the first pair's frames, for reports to draw
+            strip = {
+                "positions": rec["positions"],
+                "parents": ch.data.parents,
+                "transition": np.asarray(rec["transition"]),
+                "pair": np.asarray([r, t]),
+            }
         if progress:
             progress(setting, method, k + 1, len(pairs), rec)
     summary = {n: {k: float(v) for k, v in m.compute().items()} for n, m in metrics.items()}
     chars = {c: {k: float(np.nanmean(v)) for k, v in d.items()} for c, d in per_char.items()}
-    return {
+    out = {
         "setting": setting,
         "method": method,
         "pairs": len(pairs),
@@ -278,6 +292,9 @@ def evaluate_pairs(
         "per_character": chars,
         "median_seconds_per_pair": float(np.median(seconds)) if seconds else float("nan"),
     }
+    if strip is not None:
+        out["_strip"] = strip  # not for JSON: evaluate.py saves it beside metrics.json
+    return out
 
 
 def _fmt(m: dict, se: bool = False) -> str:

@@ -146,7 +146,6 @@ def build(
     out_dir: str | Path = "reports",
     replicates: tuple[str, ...] = REPLICATE_KEYS,
     strip: bool = True,
-    strip_steps: int = 20,
     keep_records: bool = True,
 ) -> Path:
     """Write ``<out_dir>/<name>.md`` and ``.csv`` (+ figures in ``<out_dir>/<name>/`` and,
@@ -245,8 +244,8 @@ def build(
                 if kept.resolve() != png.resolve():
                     figures.mkdir(parents=True, exist_ok=True)
                     shutil.copyfile(kept, png)
-        else:
-            png = plots.blend_strip(groups, figures / "blend_strip.png", steps=strip_steps)
+        else:  # drawn from the frames each evaluation kept: the model is not run again
+            png, strip_steps = plots.blend_strip(groups, figures / "blend_strip.png")
             facts["strip_steps"] = strip_steps if png else None
         if png:
             lines += [
@@ -300,7 +299,6 @@ def main(argv: list[str] | None = None) -> int:
         help="overrides averaged over rather than reported as rows (default: %(default)s)",
     )
     ap.add_argument("--no-strip", action="store_true", help="skip the blend-frame strip")
-    ap.add_argument("--strip-steps", type=int, default=20)
     args = ap.parse_args(argv)
     try:
         md = build(
@@ -309,7 +307,6 @@ def main(argv: list[str] | None = None) -> int:
             args.out,
             tuple(k for k in args.replicates.split(",") if k),
             not args.no_strip,
-            args.strip_steps,
         )
     except (ReportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -25,6 +25,7 @@ JOB_FILES = (
     "job.json",
     "csv/metrics.csv",
     "latent_tsne.png",
+    "blend_strip.npz",
     "pairs/in_skel/ref.txt",
     "pairs/in_skel/tgt.txt",
     "pairs/x_skel/ref.txt",

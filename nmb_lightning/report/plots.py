@@ -4,7 +4,6 @@ the k-NN probe plot with its chance line, t-SNE pictures, a strip of blend frame
 from __future__ import annotations
 
 import shutil
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..evaluation.protocol import STRIP_FILE  # noqa: E402
 from .tables import EVAL_METRICS, Group, Table  # noqa: E402
 
 _COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -130,45 +130,29 @@ def copy_tsne(groups: list[Group], folder: Path) -> list[tuple[str, Path]]:
 
 
 def blend_strip(
-    groups: list[Group], path: Path, steps: int = 20, frames: int = 6, size: int = 200
-) -> Path | None:
+    groups: list[Group], path: Path, frames: int = 6, size: int = 200
+) -> tuple[Path | None, int | None]:
     """One row per group: ``frames`` stills across the transition of the first in-skeleton
-    benchmark pair, blended by that group's first checkpoint with its schedule."""
+    benchmark pair, as that group's first evaluation generated it (its ``blend_strip.npz``;
+    the model is not run again). Returns the picture and the evaluation's step count."""
     from PIL import Image, ImageDraw
 
-    from ..blending import Schedule, blend_clips, load_checkpoint
-    from ..evaluation import read_pairs
     from ..viz.stick import Panel, render_frames
 
-    rows = []
+    rows, steps = [], None
     for g in groups:
-        job = next((j for j in g.done if j.checkpoint is not None), None)
-        if job is None:
+        npz = next((j.dir / STRIP_FILE for j in g.done if (j.dir / STRIP_FILE).exists()), None)
+        if npz is None:
             continue
-        pairs_dir = job.dir / "pairs" / "in_skel"
-        pairs = read_pairs(pairs_dir) if (pairs_dir / "ref.txt").exists() else []
-        if not pairs:
-            continue
-        sched = job.config.get("schedule") or (job.config.get("evaluate") or {}).get("schedule")
-        schedule = Schedule(**sched) if isinstance(sched, dict) else None
-        with tempfile.TemporaryDirectory() as tmp:
-            out = blend_clips(
-                load_checkpoint(job.checkpoint),
-                pairs[0][0],
-                pairs[0][1],
-                tmp,
-                steps=steps,
-                schedule=schedule,
-                gif=False,
-            )
-        pos = out.exported[0].reconstruction.positions
-        s, e = out.result.timeline.transition
+        with np.load(npz) as z:
+            pos, parents, (s, e) = z["positions"], z["parents"], z["transition"].tolist()
+            ref, tgt = z["pair"].tolist()
+            steps = int(z["steps"])
         picks = np.linspace(max(s - 10, 0), min(e + 10, len(pos) - 1), frames).round().astype(int)
-        panel = Panel(pos[picks], out.ref.character.parents)
-        stills = render_frames([panel], size=size)
-        rows.append((f"{g.label}: {pairs[0][0]} -> {pairs[0][1]}", stills, picks))
+        stills = render_frames([Panel(pos[picks], parents)], size=size)
+        rows.append((f"{g.label}: {ref} -> {tgt}", stills, picks))
     if not rows:
-        return None
+        return None, None
     pad = 18
     img = Image.new("RGB", (frames * size, len(rows) * (size + pad)), (255, 255, 255))
     draw = ImageDraw.Draw(img)
@@ -182,4 +166,4 @@ def blend_strip(
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp_path:
         img.save(tmp_path, format="PNG")
-    return path
+    return path, steps

@@ -76,10 +76,12 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
         "abl",
         "--out",
         str(out),
-        "--strip-steps",
-        "2",
     )
     assert "wrote" in res.stdout
+    # the strip is drawn from the frames each evaluation kept (2 steps), not by a new blend
+    assert (sweep / "0" / "blend_strip.npz").exists() and "(2 DDIM steps)" in (
+        out / "abl.md"
+    ).read_text()
     md = (out / "abl.md").read_text()
     table = md[md.index("## in_skel / ours_ddim") :].split("\n\n")[1].splitlines()
     assert table[0] == (
@@ -294,8 +296,6 @@ def test_schedule_sweep_over_evaluation_jobs_and_its_report(tiny_run, tmp_path):
         "sched",
         "--out",
         str(out),
-        "--strip-steps",
-        "2",
     )
     md = (out / "sched.md").read_text()
     assert "| Linear | 1 |" in md and "| Ease 1.0 | 1 |" in md
