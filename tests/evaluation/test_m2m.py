@@ -1,0 +1,153 @@
+"""Motion2Motion on the zoo: exact on its own examples, guided by the correspondence, the
+target's skeleton and the source's length, deterministic, clear about missing legs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nmb_lightning.blending.subjects import character_data
+from nmb_lightning.data.cache import open_cache
+from nmb_lightning.data.stats import normalize
+from nmb_lightning.evaluation.m2m import (
+    CorrespondenceError,
+    M2MConfig,
+    derive_correspondence,
+    legs,
+    m2m,
+    pyramid_lengths,
+    read_correspondence,
+    retarget,
+)
+from nmb_lightning.motion import load_bvh
+
+from ..conftest import REPO
+
+
+@pytest.fixture(scope="module")
+def cache(zoo_cache):
+    return open_cache(zoo_cache)
+
+
+def _clips(cache, name):
+    d = character_data(cache, name)
+    return {
+        c.stem: normalize(cache.load_clip(name, c.stem).astype(np.float64), d.mean, d.std)
+        for c in d.record.clips
+    }
+
+
+def test_pyramid_grows_to_the_source_length():
+    lengths = pyramid_lengths(173, M2MConfig())
+    assert lengths[0] == 55 and lengths[-1] == 173
+    assert all(b > a for a, b in zip(lengths, lengths[1:], strict=False))
+
+
+def test_legs_and_derived_correspondence(cache):
+    wolf, goblin, viper = (cache.characters[n] for n in ("Wolf", "Goblin", "Viper"))
+    assert set(legs(wolf)) == {"r_hip", "l_hip", "r_shoulder", "l_shoulder"}
+    assert set(legs(goblin)) == {"r_hip", "l_hip"}  # a biped's arms end in no foot
+    pairs = derive_correspondence(goblin, wolf)
+    assert pairs[0] == (0, 0)
+    assert {t for t, _ in pairs[1:]} == set(legs(goblin)["r_hip"]) | set(legs(goblin)["l_hip"])
+    # each leg's first joint (the hip) maps onto the other's hip, its last onto the last foot
+    for role in ("r_hip", "l_hip"):
+        t, s = legs(goblin)[role], legs(wolf)[role]
+        assert (t[0], s[0]) in pairs and (t[-1], s[-1]) in pairs
+    with pytest.raises(CorrespondenceError, match="Wolf -> Viper: no leg correspondence"):
+        derive_correspondence(viper, wolf)
+
+
+def test_source_among_the_examples_is_reproduced(cache):
+    """Every patch of the source is an example patch (distance 0, so its normalised distance
+    is the minimum too): M2M must give the source back to rounding."""
+    wolf = _clips(cache, "Wolf")
+    src = wolf["Wolf___Walk_0"]
+    pairs = derive_correspondence(cache.characters["Wolf"], cache.characters["Wolf"])
+    out = m2m(src, list(wolf.values()), pairs, seed=0)
+    assert out.shape == src.shape
+    assert np.abs(out - src).max() < 1e-9
+
+
+def test_corresponded_joints_follow_the_source(cache):
+    wolf, pony = _clips(cache, "Wolf"), _clips(cache, "Pony")
+    pairs = derive_correspondence(cache.characters["Pony"], cache.characters["Wolf"])
+    tj, sj = [t for t, _ in pairs], [s for _, s in pairs]
+    errs = {}
+    for stem in ("Wolf___Walk_0", "Wolf___Run_0"):
+        src = wolf[stem]
+        out = m2m(src, list(pony.values()), pairs, seed=0)
+        assert out.shape == (len(src), cache.characters["Pony"].n_joints, 13)
+        errs[stem] = (out, src)
+    (walk_out, walk), (_, run) = errs["Wolf___Walk_0"], errs["Wolf___Run_0"]
+    n = min(len(walk), len(run))
+    own = np.abs(walk_out[:n, tj] - walk[:n, sj]).mean()
+    other = np.abs(walk_out[:n, tj] - run[:n, sj]).mean()
+    assert own < 0.8 * other, (own, other)  # it follows its own source, not any motion
+    again = m2m(walk, list(pony.values()), pairs, seed=0)
+    np.testing.assert_array_equal(again, walk_out)  # deterministic under a seed
+
+
+def test_retarget_and_cli_write_the_target_skeleton(cache, zoo_cache, tmp_path):
+    feats, data, pairs = retarget(cache, "Wolf/Wolf___Walk_0", "Goblin")
+    assert data.name == "Goblin" and feats.shape[1] == data.n_joints
+    out = tmp_path / "m2m"
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluation.m2m",
+            "--cache",
+            str(zoo_cache),
+            "--source",
+            "Wolf/Wolf___Walk_0",
+            "--target",
+            "Goblin",
+            "--out",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    m = load_bvh(out / "m2m.bvh")
+    assert m.names == data.record.joint_names and m.n_frames == len(feats)
+    zones = json.loads((out / "m2m.zones.json").read_text())
+    assert zones["method"] == "m2m" and len(zones["pairs"]) == len(pairs)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluation.m2m",
+            "--cache",
+            str(zoo_cache),
+            "--source",
+            "Wolf/Wolf___Walk_0",
+            "--target",
+            "Viper",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert bad.returncode == 2 and "no leg correspondence" in bad.stderr
+    assert "Traceback" not in bad.stderr and not (tmp_path / "x").exists()
+
+
+def test_manual_correspondence_file(cache, tmp_path):
+    goblin, wolf = cache.characters["Goblin"], cache.characters["Wolf"]
+    f = tmp_path / "pairs.json"
+    f.write_text(json.dumps({"pairs": [[goblin.joint_names[0], wolf.joint_names[0]]]}))
+    assert read_correspondence(f, goblin, wolf) == [(0, 0)]
+    f.write_text(json.dumps({"pairs": [["NoSuchJoint", wolf.joint_names[0]]]}))
+    with pytest.raises(CorrespondenceError, match="unknown joint"):
+        read_correspondence(f, goblin, wolf)
