@@ -20,6 +20,7 @@ from ..metrics import functional as F
 from ..motion import positions_from_features
 from ..motion.reconstruct import positions_of
 from .baselines import crossfade
+from .m2m import CorrespondenceError
 
 SETTINGS = ("in_skel", "cross", "retarget")
 # "gt": the target's own first transition-length frames, scored by the same code — what a
@@ -27,7 +28,7 @@ SETTINGS = ("in_skel", "cross", "retarget")
 METHODS = {
     "in_skel": ("ours_ddim", "anytop", "nla_euler", "nla_quaternion", "gt"),
     "cross": ("ours_ddim", "ours_ddpm"),
-    "retarget": ("ours_ddpm",),
+    "retarget": ("ours_ddpm", "m2m"),
 }
 MIN_GT = 20  # GT clips must be longer than this (F.2)
 STRIP_FILE = "blend_strip.npz"  # an evaluation's first NMB output frames, drawn by reports
@@ -163,6 +164,21 @@ class Evaluator:
             [self.codes(tgt, own=own)[:n], self.codes(ref, own=own)[s - n : s]]
         )
 
+    def _m2m(self, ref: Subject, tgt: Subject, seed: int) -> np.ndarray:
+        """Motion2Motion of ``tgt``'s motion onto ``ref``'s character, its cached clips as the
+        examples, the legs' correspondence derived from the cache."""
+        from ..data.stats import denormalize, normalize
+        from .m2m import derive_correspondence, m2m
+
+        c, s = ref.character, tgt.character
+        pairs = derive_correspondence(c.record, s.record)
+        examples = [
+            normalize(self.cache.load_clip(c.name, clip.stem).astype(np.float64), c.mean, c.std)
+            for clip in c.record.clips
+        ]
+        out = m2m(normalize(tgt.features, s.mean, s.std), examples, pairs, seed=seed)
+        return denormalize(out, c.mean, c.std)
+
     def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
         """Generate and score one pair; returns the per-pair record."""
         cfg = self.cfg
@@ -180,6 +196,15 @@ class Evaluator:
             # with real motion on both sides for the encoder's temporal window
             feats = np.concatenate([ref.features[:s], tgt.features[: tl.n_out - s]])
             outputs.append((flatten_positions(positions_from_features(feats), names), feats))
+        elif method == "m2m":
+            if setting != "retarget":
+                raise ValueError("m2m is a retargeting baseline: it runs in the retarget setting")
+            feats = self._m2m(ref, tgt, seed)
+            ex = features_to_motion(
+                feats, ref.character, frame_time=tgt.frame_time, mode=cfg.reconstruction
+            )
+            first = positions_of(ex.motion)
+            outputs.append((flatten_positions(first, names), feats))
         elif method.startswith("nla_"):
             _, pos, feats = crossfade(ref, tgt, tl, alpha, method.split("_", 1)[1])
             outputs.append((flatten_positions(pos, names), feats))
@@ -255,9 +280,14 @@ def evaluate_pairs(
     per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     seconds = []
     strip = None
+    skipped: list[dict] = []
     for k, (r, t) in enumerate(pairs):
         ref, tgt = ev.subject(r), ev.subject(t)
-        rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k)
+        try:
+            rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k)
+        except CorrespondenceError as exc:  # M2M: a pair it cannot serve, listed, not guessed
+            skipped.append({"ref": r, "tgt": t, "why": str(exc)})
+            continue
         seconds.append(rec["seconds"])
         ch = ev.character(rec["character"])
         metrics["fid"].update(rec["gen_codes"], rec["ref_codes"])
@@ -287,11 +317,13 @@ def evaluate_pairs(
     out = {
         "setting": setting,
         "method": method,
-        "pairs": len(pairs),
+        "pairs": len(pairs) - len(skipped),
         "metrics": summary,
         "per_character": chars,
         "median_seconds_per_pair": float(np.median(seconds)) if seconds else float("nan"),
     }
+    if skipped:
+        out["skipped"] = skipped
     if strip is not None:
         out["_strip"] = strip  # not for JSON: evaluate.py saves it beside metrics.json
     return out

@@ -88,6 +88,7 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
         ("cross", "ours_ddim"),
         ("cross", "ours_ddpm"),
         ("retarget", "ours_ddpm"),
+        ("retarget", "m2m"),
     } <= rows
     gt = next(r for r in rec["results"] if r["method"] == "gt")["metrics"]
     assert gt["proximity"]["mean"] < 1e-9  # a real window of a pool clip: its own neighbour
@@ -95,9 +96,12 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert jr["q1"] <= jr["median"] <= jr["q3"]
     for r in rec["results"]:
         m = r["metrics"]
-        assert r["pairs"] == 2 and np.isfinite(m["fid"]["mean"]) and m["fid"]["n"] == 2
-        assert np.isfinite(m["jerk_ratio"]["mean"]) and m["proximity"]["mean"] >= 0
-        assert r["per_character"]
+        # M2M skips (and lists) a pair whose skeletons share no leg; every other row has both
+        assert r["pairs"] + len(r.get("skipped", [])) == 2 and m["fid"]["n"] == r["pairs"]
+        assert r["method"] == "m2m" or r["pairs"] == 2
+        if r["pairs"]:
+            assert np.isfinite(m["fid"]["mean"]) and np.isfinite(m["jerk_ratio"]["mean"])
+            assert m["proximity"]["mean"] >= 0 and r["per_character"]
     n_samples = {
         r["method"]: r["metrics"]["jerk_ratio"]["n"]
         for r in rec["results"]
