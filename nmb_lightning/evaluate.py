@@ -144,6 +144,13 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         table += "\n\nZoo ground truth (canonical units):\n" + groundtruth.table(
             record["groundtruth"]
         )
+        if "retarget" in cfg.settings and (cfg.methods is None or "m2m" in cfg.methods):
+            record["groundtruth_m2m"] = groundtruth.evaluate(
+                None, cache, seed=int(cfg.seed), limit=cfg.pairs.limit, method="m2m"
+            )
+            table += "\n\nZoo ground truth, M2M (retargeting):\n" + groundtruth.table(
+                record["groundtruth_m2m"]
+            )
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")
     print(table)

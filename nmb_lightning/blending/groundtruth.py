@@ -50,7 +50,7 @@ def ground_truth_index(cache: MotionCache, zoo_dir: str | Path | None = None) ->
 
 
 def evaluate(
-    model: LoadedModel,
+    model: LoadedModel | None,
     cache: MotionCache,
     *,
     steps: int = 20,
@@ -59,9 +59,13 @@ def evaluate(
     zoo_dir: str | Path | None = None,
     spacing: str = "ddim",
     device: str = "cpu",
+    method: str = "ours",
 ) -> dict:
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
-    conditions)."""
+    conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
+    model; the target character's cached clips are its examples)."""
+    if method not in ("ours", "m2m"):
+        raise ValueError(f"unknown method {method!r} (ours, m2m)")
     index_path = ground_truth_index(cache, zoo_dir)
     if index_path is None:
         raise FileNotFoundError(
@@ -70,9 +74,12 @@ def evaluate(
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
     tables = (str(raw / "face_joints.tsv"),)
-    engine = make_engine(model, device, spacing)
-    rows = []
-    for entry in index["entries"][:limit]:
+    engine = make_engine(model, device, spacing) if method == "ours" else None
+    rows, skipped = [], []
+    entries = index["entries"][:limit]
+    if method == "m2m":
+        entries = [e for e in entries if e["kind"] == "retarget"]
+    for entry in entries:
         t0 = time.perf_counter()
         if entry["kind"] == "retarget":
             src = subject_from_raw(
@@ -85,12 +92,22 @@ def evaluate(
             ref = subject_from_raw(
                 raw / ref_data.record.rest_source, ref_data, raw, face_tables=tables
             )
-            res = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed)
+            if engine is None:
+                from ..evaluation.m2m import CorrespondenceError, transfer
+
+                try:
+                    feats = transfer(cache, ref_data, src.features, src.character, seed=seed)
+                except CorrespondenceError as exc:  # listed, not guessed
+                    skipped.append({"gt": entry["gt"], "why": str(exc)})
+                    continue
+            else:
+                feats = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed).features[0]
         else:
             data = character_data(cache, entry["character"])
             ref = subject_from_raw(raw / entry["ref_clip"], data, raw, face_tables=tables)
             tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw, face_tables=tables)
             res = engine.blend(ref, tgt, overlap=entry["overlap"], steps=steps, seed=seed)
+            feats = res.features[0]
         character = ref.extra["character"]  # results are on the reference's skeleton
         canon, truth_feats = character.process(read_clip(raw / entry["gt"]))
         truth = canon.global_positions()
@@ -99,11 +116,11 @@ def evaluate(
             "kind": entry["kind"],
             "gt": entry["gt"],
             "joints": ref.character.n_joints,
-            "frames": res.timeline.n_out,
+            "frames": len(feats),
             "seconds": time.perf_counter() - t0,
         }
         for mode in MODES:
-            gen = reconstruct(res.features[0], a["parents"], a["offsets"], mode)
+            gen = reconstruct(feats, a["parents"], a["offsets"], mode)
             ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
             row[mode] = {
                 **joint_errors(gen.positions, truth),
@@ -123,12 +140,14 @@ def evaluate(
                 m: {k: float(np.mean([r[m][k] for r in sel])) for k in keys} for m in MODES
             }
     return {
-        "checkpoint": str(model.path),
+        "method": method,
+        "checkpoint": str(model.path) if model is not None else None,
         "steps": steps,
         "spacing": spacing,
         "seed": seed,
         "rows": rows,
         "summary": summary,
+        **({"skipped": skipped} if skipped else {}),
     }
 
 

@@ -206,6 +206,32 @@ def m2m(
     return x.T.reshape(t_src, j_t, feat).numpy()
 
 
+def transfer(
+    cache: MotionCache,
+    target: CharacterConditions,
+    source_features: np.ndarray,
+    source: CharacterConditions,
+    *,
+    pairs: list[tuple[int, int]] | None = None,
+    examples: list[str] | None = None,
+    cfg: M2MConfig | None = None,
+    seed: int = 0,
+) -> np.ndarray:
+    """M2M of un-normalised ``source_features`` (T, J_s, 13) of ``source`` onto ``target``,
+    whose cached clips (or ``examples``, stems) are the examples; the legs' correspondence
+    unless ``pairs`` are given. Returns the target's un-normalised features (T, J_t, 13)."""
+    from ..data.stats import denormalize, normalize
+
+    pairs = pairs or derive_correspondence(target.record, source.record)
+    stems = examples or [c.stem for c in target.record.clips]
+    ex = [
+        normalize(cache.load_clip(target.name, st).astype(np.float64), target.mean, target.std)
+        for st in stems
+    ]
+    x = normalize(np.asarray(source_features, np.float64), source.mean, source.std)
+    return denormalize(m2m(x, ex, pairs, cfg, seed), target.mean, target.std)
+
+
 def retarget(
     cache: MotionCache,
     source: str,
@@ -220,7 +246,6 @@ def retarget(
     its cached clips (or ``examples``, stems) as the examples. Returns the target's features
     (T, J_t, 13), its conditions and the correspondence used."""
     from ..blending.subjects import character_data, find_cached_clip
-    from ..data.stats import denormalize, normalize
 
     hit = find_cached_clip(cache, source)
     if hit is None:
@@ -234,14 +259,17 @@ def retarget(
         if correspondence
         else derive_correspondence(tgt_data.record, src_data.record)
     )
-    stems = examples or [c.stem for c in tgt_data.record.clips]
-    ex = [
-        normalize(cache.load_clip(target, st).astype(np.float64), tgt_data.mean, tgt_data.std)
-        for st in stems
-    ]
-    x = normalize(cache.load_clip(*hit).astype(np.float64), src_data.mean, src_data.std)
-    out = m2m(x, ex, pairs, cfg, seed)
-    return denormalize(out, tgt_data.mean, tgt_data.std), tgt_data, pairs
+    feats = transfer(
+        cache,
+        tgt_data,
+        cache.load_clip(*hit),
+        src_data,
+        pairs=pairs,
+        examples=examples,
+        cfg=cfg,
+        seed=seed,
+    )
+    return feats, tgt_data, pairs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -321,6 +349,7 @@ __all__ = [
     "pyramid_lengths",
     "read_correspondence",
     "retarget",
+    "transfer",
 ]
 
 

@@ -20,7 +20,7 @@ from ..metrics import functional as F
 from ..motion import positions_from_features
 from ..motion.reconstruct import positions_of
 from .baselines import crossfade
-from .m2m import CorrespondenceError
+from .m2m import CorrespondenceError, transfer
 
 SETTINGS = ("in_skel", "cross", "retarget")
 # "gt": the target's own first transition-length frames, scored by the same code — what a
@@ -164,21 +164,6 @@ class Evaluator:
             [self.codes(tgt, own=own)[:n], self.codes(ref, own=own)[s - n : s]]
         )
 
-    def _m2m(self, ref: Subject, tgt: Subject, seed: int) -> np.ndarray:
-        """Motion2Motion of ``tgt``'s motion onto ``ref``'s character, its cached clips as the
-        examples, the legs' correspondence derived from the cache."""
-        from ..data.stats import denormalize, normalize
-        from .m2m import derive_correspondence, m2m
-
-        c, s = ref.character, tgt.character
-        pairs = derive_correspondence(c.record, s.record)
-        examples = [
-            normalize(self.cache.load_clip(c.name, clip.stem).astype(np.float64), c.mean, c.std)
-            for clip in c.record.clips
-        ]
-        out = m2m(normalize(tgt.features, s.mean, s.std), examples, pairs, seed=seed)
-        return denormalize(out, c.mean, c.std)
-
     def run(self, setting: str, method: str, ref: Subject, tgt: Subject, seed: int) -> dict:
         """Generate and score one pair; returns the per-pair record."""
         cfg = self.cfg
@@ -199,7 +184,7 @@ class Evaluator:
         elif method == "m2m":
             if setting != "retarget":
                 raise ValueError("m2m is a retargeting baseline: it runs in the retarget setting")
-            feats = self._m2m(ref, tgt, seed)
+            feats = transfer(self.cache, ref.character, tgt.features, tgt.character, seed=seed)
             ex = features_to_motion(
                 feats, ref.character, frame_time=tgt.frame_time, mode=cfg.reconstruction
             )

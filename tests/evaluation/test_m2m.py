@@ -151,3 +151,17 @@ def test_manual_correspondence_file(cache, tmp_path):
     f.write_text(json.dumps({"pairs": [["NoSuchJoint", wolf.joint_names[0]]]}))
     with pytest.raises(CorrespondenceError, match="unknown joint"):
         read_correspondence(f, goblin, wolf)
+
+
+def test_m2m_against_the_zoo_ground_truth(cache):
+    """The zoo's retargeting references (one gait on two characters): M2M needs no model;
+    snakes (no legs) are skipped and listed."""
+    from nmb_lightning.blending import groundtruth
+
+    res = groundtruth.evaluate(None, cache, method="m2m", limit=4)
+    assert res["method"] == "m2m" and res["checkpoint"] is None
+    assert res["rows"] and all(r["kind"] == "retarget" for r in res["rows"])
+    for r in res["rows"]:
+        # within a bone length (mean bone 0.209) of the truth, and well above the exact floor
+        assert r["hybrid"]["exact"] < 1e-5 < r["hybrid"]["rr"] < 0.3, r
+    assert len(res["rows"]) + len(res.get("skipped", [])) <= 4
