@@ -62,16 +62,20 @@ def tiny(cache: Path) -> list[str]:
 @pytest.mark.parametrize(
     "variant",
     [
-        ["+ablation=wo_rot"],
-        ["+ablation=wo_vel"],
-        ["model=anytop"],
-        ["+ablation=none", "callbacks=ema"],
+        ["+ablation=wo_rot", "trainer.fast_dev_run=true"],
+        ["+ablation=wo_vel", "debug=fdr"],
+        ["+ablation=only_rot", "debug=fdr"],
+        ["model=anytop", "debug=fdr"],
+        ["+ablation=none", "callbacks=ema", "trainer.fast_dev_run=true"],
     ],
-    ids=["wo_rot", "wo_vel", "anytop", "none_ema"],
+    ids=["wo_rot", "wo_vel", "only_rot", "anytop", "none_ema"],
 )
 def test_fast_dev_run_variants(cache, tmp_path, variant):
-    res = train(tmp_path / "run", *tiny(cache), *variant, "debug=fdr", "logger=none")
+    """What a Lightning user types (trainer.fast_dev_run=true) and our debug=fdr both reach
+    Lightning's fast_dev_run: one training and one validation batch, then exit 0."""
+    res = train(tmp_path / "run", *tiny(cache), *variant, "logger=none")
     assert "run directory" in res.stdout
+    assert "Running in `fast_dev_run` mode" in res.stdout + res.stderr
     cfg = (tmp_path / "run" / "config.yaml").read_text()
     if variant[0].startswith("+ablation"):
         assert f"ablation: {variant[0].split('=')[1]}" in cfg
