@@ -92,53 +92,28 @@ def test_corresponded_joints_follow_the_source(cache):
     np.testing.assert_array_equal(again, walk_out)  # deterministic under a seed
 
 
-def test_retarget_and_cli_write_the_target_skeleton(cache, zoo_cache, tmp_path):
-    feats, data, pairs = retarget(cache, "Wolf/Wolf___Walk_0", "Goblin")
-    assert data.name == "Goblin" and feats.shape[1] == data.n_joints
-    out = tmp_path / "m2m"
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluation.m2m",
-            "--cache",
-            str(zoo_cache),
-            "--source",
-            "Wolf/Wolf___Walk_0",
-            "--target",
-            "Goblin",
-            "--out",
-            str(out),
-        ],
+def _cli(cache_dir, target, out) -> subprocess.CompletedProcess:
+    args = ["--cache", str(cache_dir), "--source", "Wolf/Wolf___Walk_0", "--target", target]
+    return subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.evaluation.m2m", *args, "--out", str(out)],
         cwd=REPO,
         capture_output=True,
         text=True,
         timeout=600,
     )
+
+
+def test_retarget_and_cli_write_the_target_skeleton(cache, zoo_cache, tmp_path):
+    feats, data, pairs = retarget(cache, "Wolf/Wolf___Walk_0", "Goblin")
+    assert data.name == "Goblin" and feats.shape[1] == data.n_joints
+    out = tmp_path / "m2m"
+    res = _cli(zoo_cache, "Goblin", out)
     assert res.returncode == 0, res.stderr[-2000:]
     m = load_bvh(out / "m2m.bvh")
     assert m.names == data.record.joint_names and m.n_frames == len(feats)
     zones = json.loads((out / "m2m.zones.json").read_text())
     assert zones["method"] == "m2m" and len(zones["pairs"]) == len(pairs)
-    bad = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluation.m2m",
-            "--cache",
-            str(zoo_cache),
-            "--source",
-            "Wolf/Wolf___Walk_0",
-            "--target",
-            "Viper",
-            "--out",
-            str(tmp_path / "x"),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    bad = _cli(zoo_cache, "Viper", tmp_path / "x")
     assert bad.returncode == 2 and "no leg correspondence" in bad.stderr
     assert "Traceback" not in bad.stderr and not (tmp_path / "x").exists()
 
