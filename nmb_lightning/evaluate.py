@@ -51,7 +51,6 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         EvalConfig,
         Evaluator,
         evaluate_pairs,
-        format_table,
         make_pairs,
         read_pairs,
         write_pairs,
@@ -112,7 +111,6 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     strips = [r.pop("_strip") for r in results if "_strip" in r]
     if strips:  # the first NMB output's frames: what reports draw, without the model
         save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
-    table = format_table(results)
     from .sweeps.jobs import provenance
 
     record = {
@@ -128,7 +126,6 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         from .evaluation.probes import latent_probes
 
         record["probes"] = latent_probes(ev.engine, cache, out / "latent_tsne.png")
-        table += "\n\n" + format_probes(record["probes"])
     from .blending import groundtruth
 
     if cfg.groundtruth and groundtruth.ground_truth_index(cache):  # the zoo: exact references
@@ -141,21 +138,41 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             spacing=spacing,
             device=cfg.device,
         )
-        table += "\n\nZoo ground truth (canonical units):\n" + groundtruth.table(
-            record["groundtruth"]
-        )
         if "retarget" in cfg.settings and (cfg.methods is None or "m2m" in cfg.methods):
             record["groundtruth_m2m"] = groundtruth.evaluate(
                 None, cache, seed=int(cfg.seed), limit=cfg.pairs.limit, method="m2m"
             )
-            table += "\n\nZoo ground truth, M2M (retargeting):\n" + groundtruth.table(
-                record["groundtruth_m2m"]
-            )
+    table = render(record)
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "metrics.md", table + "\n")
     print(table)
     print(f"\nwrote {out / 'metrics.json'}")
     return record
+
+
+def render(record: dict) -> str:
+    """An evaluation record's tables (its ``metrics.md``): the paper's tables, the latent
+    probes, and on the zoo the ground-truth errors (M2M's beside ours on the entries both
+    serve). ``python -m nmb_lightning.report --evaluation <run dir>`` writes it again."""
+    from .blending import groundtruth
+    from .evaluation import format_table
+
+    text = format_table(record["results"])
+    if record.get("probes"):
+        text += "\n\n" + format_probes(record["probes"])
+    if "groundtruth" in record:
+        text += "\n\nZoo ground truth (canonical units):\n" + groundtruth.table(
+            record["groundtruth"]
+        )
+    if "groundtruth_m2m" in record:
+        text += "\n\nZoo ground truth, M2M (retargeting):\n" + groundtruth.table(
+            record["groundtruth_m2m"]
+        )
+        if "groundtruth" in record:
+            text += "\n\n" + groundtruth.same_entries(
+                {"ours": record["groundtruth"], "m2m": record["groundtruth_m2m"]}
+            )
+    return text
 
 
 def evaluation_config(options: DictConfig | dict | None = None, **values) -> DictConfig:

@@ -172,6 +172,31 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def same_entries(results: dict[str, dict], mode: str = "hybrid") -> str:
+    """Methods side by side on the retargeting entries every one of them served (M2M skips
+    skeletons without legs), ``mode`` reconstruction."""
+    rows = {
+        m: {r["gt"]: r for r in res["rows"] if r["kind"] == "retarget"}
+        for m, res in results.items()
+    }
+    common = sorted(set.intersection(*(set(r) for r in rows.values())))
+    lines = [
+        f"Retargeting entries served by every method ({len(common)}; {mode}):",
+        "",
+        "| method | joint error vs GT, root-relative | world | rotation error vs GT (deg) "
+        "| seconds per clip (median) |",
+        "|---|---|---|---|---|",
+    ]
+    for m, by_gt in rows.items():
+        sel = [by_gt[g] for g in common]
+        if not sel:
+            continue
+        v = {k: float(np.mean([r[mode][k] for r in sel])) for k in ("rr", "world", "rot")}
+        secs = float(np.median([r["seconds"] for r in sel]))
+        lines.append(f"| {m} | {v['rr']:.4f} | {v['world']:.4f} | {v['rot']:.1f} | {secs:.2f} |")
+    return "\n".join(lines)
+
+
 def markdown(results: list[dict]) -> str:
     """A report of one or more runs (e.g. 100 and 20 steps) for ``reports/``."""
     out = [

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import os
 import platform
 import shutil
@@ -299,7 +300,24 @@ def main(argv: list[str] | None = None) -> int:
         help="overrides averaged over rather than reported as rows (default: %(default)s)",
     )
     ap.add_argument("--no-strip", action="store_true", help="skip the blend-frame strip")
+    ap.add_argument(
+        "--evaluation",
+        action="store_true",
+        help="sweep_dir is one evaluation run: write its metrics.md again from its metrics.json",
+    )
     args = ap.parse_args(argv)
+    if args.evaluation:
+        from ..evaluate import render
+        from ..utils.fs import atomic_write_text
+
+        src = Path(args.sweep_dir) / "metrics.json"
+        if not src.is_file():
+            print(f"error: {src}: no evaluation record", file=sys.stderr)
+            return 2
+        md = src.parent / "metrics.md"
+        atomic_write_text(md, render(json.loads(src.read_text())) + "\n")
+        print(f"wrote {md}")
+        return 0
     try:
         md = build(
             args.sweep_dir,

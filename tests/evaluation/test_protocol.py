@@ -196,13 +196,13 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
 
 
 def test_committed_evaluation_tables_rebuild_from_their_records():
-    """Every committed evaluation run's metrics.md is what its metrics.json renders to."""
-    from nmb_lightning.evaluation import format_table
+    """Every committed evaluation run's metrics.md, all its tables, is what its metrics.json
+    renders to (``python -m nmb_lightning.report --evaluation <run>``)."""
+    from nmb_lightning.evaluate import render
 
     runs = sorted((REPO / "reports" / "evaluation").glob("**/metrics.json"))
     assert runs, "no committed evaluation records"
     for path in runs:
         rec = json.loads(path.read_text())
         assert rec["git"] and "+dirty" not in rec["git"], path
-        table = (path.parent / "metrics.md").read_text().split("\n\n")[0].strip()
-        assert format_table(rec["results"]) == table, path
+        assert render(rec) + "\n" == (path.parent / "metrics.md").read_text(), path
