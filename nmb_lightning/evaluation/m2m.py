@@ -158,6 +158,7 @@ def m2m(
     pairs: list[tuple[int, int]],
     cfg: M2MConfig | None = None,
     seed: int = 0,
+    device: str | torch.device = "cpu",
 ) -> np.ndarray:
     """Transfer ``source`` (T, J_s, 13), z-scored with its character's statistics, onto the
     target character of ``examples`` (each (T_k, J_t, 13), z-scored with the target's); returns
@@ -168,17 +169,19 @@ def m2m(
     feat = examples[0].shape[2]
     if t_src < p:
         raise ValueError(f"the source has {t_src} frames; M2M needs at least {p} (patch size)")
+    dev = torch.device(device)
     ex = [
-        torch.from_numpy(np.ascontiguousarray(e, dtype=np.float64)).reshape(len(e), -1).T
+        torch.from_numpy(np.ascontiguousarray(e, dtype=np.float64)).reshape(len(e), -1).T.to(dev)
         for e in examples
         if len(e) >= p
     ]
     if not ex:
         raise ValueError(f"no example clip of at least {p} frames")
     src = torch.from_numpy(np.ascontiguousarray(source, dtype=np.float64)).reshape(t_src, -1).T
+    src = src.to(dev)
     channels = j_t * feat
-    proj = torch.zeros(channels, src.shape[0], dtype=torch.float64)
-    mask = torch.zeros(channels, dtype=torch.float64)
+    proj = torch.zeros(channels, src.shape[0], dtype=torch.float64, device=dev)
+    mask = torch.zeros(channels, dtype=torch.float64, device=dev)
     for tj, sj in pairs:
         for f in range(feat):
             proj[tj * feat + f, sj * feat + f] = 1.0
@@ -195,7 +198,7 @@ def m2m(
         if lvl == 0:
             x = _resample(torch.cat(level_ex, dim=1), length)
             if cfg.noise_sigma > 0:
-                noise = torch.randn(x.shape, generator=g, dtype=x.dtype)
+                noise = torch.randn(x.shape, generator=g, dtype=x.dtype).to(dev)
                 x = torch.fmod(x + noise * cfg.noise_sigma, 1.0)
         else:
             x = _resample(x, length)
@@ -203,7 +206,7 @@ def m2m(
         x = proj @ s + (1 - mask)[:, None] * x
         for _ in range(cfg.num_steps):
             x = _match(x, ys, w, cfg)
-    return x.T.reshape(t_src, j_t, feat).numpy()
+    return x.T.reshape(t_src, j_t, feat).cpu().numpy()
 
 
 def transfer(
@@ -216,6 +219,7 @@ def transfer(
     examples: list[str] | None = None,
     cfg: M2MConfig | None = None,
     seed: int = 0,
+    device: str | torch.device = "cpu",
 ) -> np.ndarray:
     """M2M of un-normalised ``source_features`` (T, J_s, 13) of ``source`` onto ``target``,
     whose cached clips (or ``examples``, stems) are the examples; the legs' correspondence
@@ -229,7 +233,7 @@ def transfer(
         for st in stems
     ]
     x = normalize(np.asarray(source_features, np.float64), source.mean, source.std)
-    return denormalize(m2m(x, ex, pairs, cfg, seed), target.mean, target.std)
+    return denormalize(m2m(x, ex, pairs, cfg, seed, device), target.mean, target.std)
 
 
 def retarget(

@@ -184,7 +184,14 @@ class Evaluator:
         elif method == "m2m":
             if setting != "retarget":
                 raise ValueError("m2m is a retargeting baseline: it runs in the retarget setting")
-            feats = transfer(self.cache, ref.character, tgt.features, tgt.character, seed=seed)
+            feats = transfer(
+                self.cache,
+                ref.character,
+                tgt.features,
+                tgt.character,
+                seed=seed,
+                device=self.engine.device,
+            )
             ex = features_to_motion(
                 feats, ref.character, frame_time=tgt.frame_time, mode=cfg.reconstruction
             )
