@@ -54,14 +54,15 @@ class M2MConfig:
 
 def legs(rec: CharacterRecord) -> dict[str, list[int]]:
     """Role -> the joints from that hip/shoulder face joint down to the last foot joint of its
-    kinematic chain; roles without a foot below them (arms, a snake's repeated face joints)
-    are absent."""
-    face = list(rec.face_joints)
-    if len(set(face)) < len(face):  # e.g. a snake: hips and shoulders are the same joints
-        return {}
+    kinematic chain; roles without a foot below them (arms, a snake's spine) are absent, and
+    a face joint that stands for two roles (a bird's thighs for its missing shoulders) counts
+    for the first only."""
     feet = set(rec.foot_joints)
-    out = {}
-    for role, j in zip(ROLES, face, strict=True):
+    out, seen = {}, set()
+    for role, j in zip(ROLES, rec.face_joints, strict=True):
+        if j in seen:
+            continue
+        seen.add(j)
         chain = next((c for c in rec.kinematic_chains if j in c), None)
         if chain is None:
             continue

@@ -51,6 +51,9 @@ def test_legs_and_derived_correspondence(cache):
     wolf, goblin, viper = (cache.characters[n] for n in ("Wolf", "Goblin", "Viper"))
     assert set(legs(wolf)) == {"r_hip", "l_hip", "r_shoulder", "l_shoulder"}
     assert set(legs(goblin)) == {"r_hip", "l_hip"}  # a biped's arms end in no foot
+    # a bird's thighs stand in for its missing shoulders: legs once, not twice or never
+    assert set(legs(cache.characters["Chick"])) == {"r_hip", "l_hip"}
+    assert legs(viper) == {}
     pairs = derive_correspondence(goblin, wolf)
     assert pairs[0] == (0, 0)
     assert {t for t, _ in pairs[1:]} == set(legs(goblin)["r_hip"]) | set(legs(goblin)["l_hip"])
