@@ -191,7 +191,22 @@ def build(
             "",
         ]
     for t in tables:
-        lines += [f"## {t.setting} / {t.method}", "", markdown(t), "", f"Mean {t.err_kind}.", ""]
+        refs = any(g.reference for g, _ in t.rows)
+        note = (
+            " Reference rows (italics): the first job's evaluation, ± over its pairs (SE for"
+            " FID, std for the others); they do not depend on the model but for the"
+            " own-encoder FID."
+            if refs
+            else ""
+        )
+        lines += [
+            f"## {t.setting} / {t.method}",
+            "",
+            markdown(t),
+            "",
+            f"Mean {t.err_kind}.{note}",
+            "",
+        ]
         png = plots.metric_bars(t, figures / f"metrics_{t.setting}_{t.method}.png")
         lines += [f"![metrics {t.setting} {t.method}]({rel(png)})", ""]
     if not tables and any(j.flat for j in sweep.jobs):

@@ -125,6 +125,11 @@ def _cells(jobs: list[Job], results: dict[int, dict], combo: tuple[str, str]) ->
     return cells
 
 
+def rc_in(results: dict[int, dict], job: Job, setting: str) -> bool:
+    """Whether ``job`` evaluated any reference method in ``setting``."""
+    return any((setting, ref) in results[id(job)] for ref in REFERENCES)
+
+
 def eval_tables(groups: list[Group]) -> list[Table]:
     """One table per (setting, method) in the evaluation records, one row per group; the
     reference methods of a setting (NLA, ground truth) join each of its tables as rows over
@@ -151,11 +156,14 @@ def eval_tables(groups: list[Group]) -> list[Table]:
                 cells["val/loss"] = _aggregate(loss, [None])
             t.rows.append((g, cells))
         if combo[1] not in REFERENCES:
+            # a reference method does not depend on the model (but for an own-encoder FID):
+            # the first job's evaluation, with its spread over pairs
+            first = [j for j in every if rc_in(results, j, combo[0])][:1]
             for ref, title in REFERENCES.items():
                 rc = (combo[0], ref)
-                if rc in combos:
-                    g = Group((), every, title, reference=ref)
-                    t.rows.append((g, _cells(every, results, rc)))
+                if rc in combos and first:
+                    g = Group((), first, title, reference=ref)
+                    t.rows.append((g, _cells(first, results, rc)))
         tables.append(t)
     return tables
 

@@ -66,6 +66,17 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
     for j in jobs:
         assert (sweep / j / "metrics.json").exists() and (sweep / j / ".hydra" / "overrides.yaml")
         assert "eval/in_skel/ours_ddim/fid" in json.loads((sweep / j / "done.json").read_text())
+    # one FID encoder for every job: a reference method's FID is the same in all four, its
+    # own-encoder FID (each job's model) is not
+    fids = [
+        json.loads((sweep / j / "done.json").read_text())["eval/in_skel/nla_euler/fid"]
+        for j in jobs
+    ]
+    owns = [
+        json.loads((sweep / j / "done.json").read_text())["eval/in_skel/nla_euler/fid_own"]
+        for j in jobs
+    ]
+    assert len(set(fids)) == 1 and len(set(owns)) == 4
 
     out = tmp_path / "reports"
     res = run(
@@ -99,14 +110,15 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
         assert cells[1] == "2" and all("±" in c for c in cells[2:8])  # mean ± std of 2 seeds
     for name in ("*NLA crossfade (Euler)*", "*ground-truth windows*"):
         cells = rows[name]
-        # one FID encoder for every job: a reference method scores the same in all four
-        assert cells[1] == "4" and cells[2].endswith("± 0.000") and "**" not in "".join(cells)
-        assert cells[3] != cells[2]  # the own-encoder FIDs differ between the jobs' models
+        # the first job's evaluation, its spread over pairs; never ranked against the models
+        assert cells[1] == "1" and "±" in cells[2] and "**" not in "".join(cells)
+        assert cells[3] != cells[2]  # the job's own encoder is not the common one
+    assert "Reference rows (italics): the first job's evaluation" in md
     assert md.count("**") >= 2  # a best value is marked in each column that differs
     with (out / "abl.csv").open() as f:
         data = list(csv.DictReader(f))
     assert [d["ablation"] for d in data] == ["none", "wo_rot", "", ""]
-    assert [int(d["fid_n"]) for d in data] == [2, 2, 4, 4]
+    assert [int(d["fid_n"]) for d in data] == [2, 2, 1, 1]
     assert [d["method"] for d in data] == ["ours_ddim", "ours_ddim", "nla_euler", "gt"]
     for png in (
         "training_curves.png",
