@@ -1,0 +1,4 @@
+- +ablation=only_vel
+- seed=1
+- sweep=feature_ablation_zoo
+- evaluate.fid_ckpt=/work/sweeprun/fid_model/checkpoints/last.ckpt
