@@ -195,7 +195,8 @@ def build(
         note = (
             " Reference rows (italics): the first job's evaluation, ± over its pairs (SE for"
             " FID, std for the others); they do not depend on the model but for the"
-            " own-encoder FID."
+            " own-encoder FID (the NLA crossfades do depend on the blend schedule: in a"
+            " schedule sweep they are the first job's)."
             if refs
             else ""
         )

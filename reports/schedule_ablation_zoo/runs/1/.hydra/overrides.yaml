@@ -1,0 +1,5 @@
+- +schedule=linear
+- sweep=schedule_ablation
+- ckpt_path=/work/sweeprun/feature_ablation_zoo/0/checkpoints/last.ckpt
+- steps=20
+- fid_ckpt=/work/sweeprun/fid_model/checkpoints/last.ckpt
