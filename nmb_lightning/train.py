@@ -38,13 +38,7 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     net.pop("_target_", None)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     chars = {
-        name: TrainedCharacter(
-            tuple(rec.joint_names),
-            tuple(int(p) for p in rec.arrays["parents"]),
-            rec.arrays["mean"],
-            rec.arrays["std"],
-        )
-        for name, rec in datamodule.cache.characters.items()
+        name: TrainedCharacter.from_record(rec) for name, rec in datamodule.cache.characters.items()
     }
     defaults = InferenceConfig(net={})
     return InferenceConfig(

@@ -106,15 +106,7 @@ def character_data(
 
 def cache_stats(cache: MotionCache) -> dict[str, TrainedCharacter]:
     """A cache's characters as training statistics (checkpoints that do not carry theirs)."""
-    return {
-        n: TrainedCharacter(
-            tuple(r.joint_names),
-            tuple(int(p) for p in r.arrays["parents"]),
-            r.arrays["mean"],
-            r.arrays["std"],
-        )
-        for n, r in cache.characters.items()
-    }
+    return {n: TrainedCharacter.from_record(r) for n, r in cache.characters.items()}
 
 
 def cached_subject(

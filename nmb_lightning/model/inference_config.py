@@ -31,6 +31,12 @@ class TrainedCharacter:
             and tuple(int(p) for p in parents) == self.parents
         )
 
+    @classmethod
+    def from_record(cls, rec) -> TrainedCharacter:
+        """From a cache's character record (``joint_names`` and its ``arrays``)."""
+        a = rec.arrays
+        return cls(tuple(rec.joint_names), tuple(int(p) for p in a["parents"]), a["mean"], a["std"])
+
     def to_dict(self) -> dict:
         return {
             "joint_names": list(self.joint_names),
