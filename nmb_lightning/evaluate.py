@@ -74,6 +74,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         seed=int(cfg.seed),
         reconstruction=cfg.reconstruction,
         metric_source=cfg.metric_source,
+        batch_size=int(cfg.get("batch_size", 8)),
     )
     fid = None
     if cfg.get("fid_ckpt"):

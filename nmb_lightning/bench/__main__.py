@@ -17,6 +17,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from . import REGISTRY, Result  # noqa: E402
+from . import anchor as _anchor  # noqa: E402,F401
 from . import blend as _blend  # noqa: E402,F401  (each module registers its benchmarks)
 from . import gpu as _gpu  # noqa: E402,F401
 from . import metrics as _metrics  # noqa: E402,F401
@@ -64,7 +65,14 @@ def main(argv: list[str] | None = None) -> int:
         help="folder for the JSON record (default reports/bench)",
     )
     parser.add_argument("--no-save", action="store_true", help="print only")
+    parser.add_argument("--list", action="store_true", help="list the benchmarks and stop")
     args = parser.parse_args(argv)
+    from ..utils.allocator import active
+
+    print(f"allocator: {active()} (NMB_ALLOCATOR={os.environ.get('NMB_ALLOCATOR', 'auto')})")
+    if args.list:
+        print("benchmarks:", " ".join(REGISTRY))
+        return 0
     names = list(REGISTRY) if "all" in args.names else args.names
     if "all" in args.names and not _cuda():
         names = [n for n in names if n != "gpu"]  # `all` on a CPU machine: everything else
@@ -93,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             python=platform.python_version(),
             processor=platform.processor() or platform.machine(),
             threads=os.environ.get("OMP_NUM_THREADS"),
+            allocator=active(),
         )
         for r in rows:
             record["results"][f"{r.bench}/{r.name}"] = r.as_dict()

@@ -10,7 +10,7 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from . import Result, in_fresh_process, register
+from . import Result, in_fresh_process, register, time_result
 from .motion import shared_data_dir
 
 JMAX = 143
@@ -118,3 +118,75 @@ def bench_train(repeats: int) -> list[Result]:
             )
             rows.append(r)
     return rows
+
+
+QUICKSTART = dict(d=64, layers=2, heads=4, ffn=256)  # conf/experiment/quickstart.yaml
+
+
+def _quickstart(cache_dir: str, repeats: int, out) -> None:
+    import os
+    import time
+
+    import torch
+
+    from ..data.datamodule import MotionDataModule
+    from ..lit import NMBLitModule
+    from ..model import build_model
+
+    torch.set_num_threads(int(os.environ.get("NMB_BENCH_TRAIN_THREADS", "2")))
+    torch.manual_seed(0)
+    dm = MotionDataModule(
+        raw_dir=None, cache_dir=cache_dir, embedder="zeros", batch_size=8, bucket=True
+    )
+    dm.setup()
+    batches = []
+    for b in dm.train_dataloader():
+        batches.append(b)
+        if len(batches) == 4:
+            break
+    module = NMBLitModule(
+        build_model(dm.embedding_dim, **QUICKSTART),
+        optimizer=lambda params: torch.optim.AdamW(params, lr=5e-4),
+    )
+    opt = module.configure_optimizers()
+    module.train()
+
+    def step(b) -> None:
+        loss = module._loss(b)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    for b in batches[:2]:  # warm-up
+        step(b)
+    times = []
+    for _ in range(repeats):  # the same four batches each pass: passes are comparable
+        t0 = time.perf_counter()
+        for b in batches:
+            step(b)
+        times.append((time.perf_counter() - t0) / len(batches))
+    joints = [int(b.motion.shape[2]) for b in batches]
+    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints))
+
+
+@register("quickstart")
+def bench_quickstart(repeats: int) -> list[Result]:
+    """The main job's training step (conf/experiment/quickstart.yaml: d=64, L=2, batch 8 x 40
+    zoo frames, joint-count buckets), the mean over four fixed batches, two threads."""
+    from ..data.preprocess import preprocess
+    from ..zoo import ensure_zoo
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "cache"
+        preprocess(ensure_zoo(Path(tmp) / "data", 0), cache, embedder="zeros", progress=False)
+        times, mem, joints = in_fresh_process(_quickstart, str(cache), max(repeats, 3))
+    r = time_result(
+        "quickstart",
+        "train_step",
+        times,
+        note=(
+            f"d=64 L=2 ffn=256, batch 8 x 40 frames, batches of {joints} joints; peak RSS "
+            f"{mem:.2f} GB; target <= 0.5 s"
+        ),
+    )
+    return [r]

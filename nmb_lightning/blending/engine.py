@@ -57,6 +57,33 @@ def infer_mode(ref: Subject, tgt: Subject, mode: str | None) -> str:
     return mode
 
 
+@dataclass
+class BlendJob:
+    """One blend request of :meth:`BlendEngine.blend_many` (the keywords of ``blend``)."""
+
+    ref: Subject
+    tgt: Subject
+    overlap: int = 30
+    schedule: Schedule | None = None
+    mode: str | None = None
+    sampler: str | None = None
+    repetitions: int = 1
+    seed: int = 0
+    inversion: bool = True
+
+
+@dataclass
+class _Plan:
+    job: BlendJob
+    mode: str
+    sampler: str
+    timeline: Timeline
+    alpha: np.ndarray
+    generator: torch.Generator
+    invert: bool
+    inverted: dict[str, torch.Tensor] = field(default_factory=dict)
+
+
 class BlendEngine:
     """Runs the diffusion model for blends: encode, invert, sample."""
 
@@ -133,11 +160,13 @@ class BlendEngine:
         sched: NoiseSchedule,
         sampler: str,
         generator: torch.Generator | None = None,
+        noise=None,
     ) -> torch.Tensor:
+        """``noise(x)``: a DDPM chain's per-step noise (default: ``generator``'s draws)."""
         model = self._denoiser(batch, z)
         if sampler == "ddim":
             return ddim_sample_loop(model, x_T, sched)
-        return ddpm_sample_loop(model, x_T, sched, generator)
+        return ddpm_sample_loop(model, x_T, sched, generator, noise)
 
     # --- the whole blend ---------------------------------------------------------------------
     def blend(
@@ -159,9 +188,98 @@ class BlendEngine:
         ``sampler`` defaults to DDIM for blends and DDPM for retargeting; ``inversion=False``
         starts DDIM from pure noise (no DDIM inversion). Same seed, same output.
         """
-        schedule = schedule or Schedule()
-        mode = infer_mode(ref, tgt, mode)
-        sampler = sampler or ("ddpm" if mode == "retarget" else "ddim")
+        job = BlendJob(ref, tgt, overlap, schedule, mode, sampler, repetitions, seed, inversion)
+        return self.blend_many([job], steps=steps)[0]
+
+    def blend_many(self, jobs: list[BlendJob], *, steps: int = 100) -> list[BlendResult]:
+        """Several blends in one set of denoising calls: the clips of all jobs are encoded,
+        inverted and sampled as one padded batch (joints and frames masked, as in training).
+
+        Each job's output equals its own :meth:`blend` up to float rounding: its starting
+        noise, and a DDPM chain's per-step noise, come from its own seeded generator with its
+        own shapes. Jobs must share ``steps``; timings are the batch's, split evenly.
+        """
+        if not jobs:
+            return []
+        plans = [self._plan(j) for j in jobs]
+        if len({p.sampler for p in plans}) > 1:
+            raise BlendError("blend_many: jobs of one batch must share the sampler")
+        sched = self.noise_schedule(steps)
+        timings: dict[str, float] = {}
+
+        t0 = time.perf_counter()
+        inputs = self.batch([s for p in plans for s in (p.job.ref.sample(), p.job.tgt.sample())])
+        z_all = self.encode(inputs)
+        timings["encode"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        todo = [  # (plan, role, row of z_all) of each clip to invert
+            (p, role, 2 * k + r)
+            for k, p in enumerate(plans)
+            if p.invert
+            for r, role in enumerate(("ref", "tgt") if p.mode == "in_skel" else ("ref",))
+        ]
+        if todo:
+            subjects = [getattr(p.job, role) for p, role, _ in todo]
+            clips = self.batch([s.sample() for s in subjects])
+            z_inv = None
+            if z_all is not None:
+                z_inv = z_all[[row for _, _, row in todo], : clips.motion.shape[1] + 1]
+            noise = self.invert(clips, z_inv, sched)
+            for i, ((p, role, _), s) in enumerate(zip(todo, subjects, strict=True)):
+                p.inverted[role] = noise[i, : s.n_frames, : s.character.n_joints]
+        timings["inversion"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        samples, starts, codes = [], [], []
+        for k, p in enumerate(plans):
+            ref, tgt, tl = p.job.ref, p.job.tgt, p.timeline
+            n_j, reps = ref.character.n_joints, p.job.repetitions
+            if z_all is not None:
+                codes.append(
+                    self._mixed_codes(
+                        z_all[2 * k : 2 * k + 2], tl, p.alpha, ref.n_frames, tgt.n_frames
+                    ).expand(reps, -1, -1)
+                )
+            x_T = torch.randn((reps, tl.n_out, n_j, 13), generator=p.generator).to(self.device)
+            if p.inverted:
+                x_T = self._aligned_noise(x_T, p.inverted, tl, p.alpha)
+            starts.append(x_T)
+            samples += [ref.sample(np.zeros((tl.n_out, n_j, 13)))] * reps
+        batch = self.batch(samples)
+        x_T = _stack_padded(starts, batch.motion.shape[1:])
+        z = None if z_all is None else _stack_padded(codes, (x_T.shape[1] + 1, codes[0].shape[-1]))
+        x0 = self.sample(batch, z, x_T, sched, plans[0].sampler, noise=self._chain_noise(plans))
+        timings["sampling"] = time.perf_counter() - t0
+
+        results, row = [], 0
+        share = {k: v / len(plans) for k, v in timings.items()}
+        for p, start in zip(plans, starts, strict=True):
+            c = p.job.ref.character
+            out = x0[row : row + len(start), : start.shape[1], : start.shape[2]]
+            row += len(start)
+            feats = denormalize(
+                out.cpu().double().numpy(), c.mean.astype(np.float64), c.std.astype(np.float64)
+            )
+            results.append(
+                BlendResult(
+                    feats,
+                    p.timeline,
+                    p.alpha,
+                    p.sampler,
+                    sched.num_steps,
+                    int(p.job.seed),
+                    dict(share),
+                    {k: v.cpu().numpy() for k, v in p.inverted.items()},
+                )
+            )
+        return results
+
+    def _plan(self, job: BlendJob) -> _Plan:
+        """The checks and the timeline of one job (errors name its inputs)."""
+        ref, tgt = job.ref, job.tgt
+        mode = infer_mode(ref, tgt, job.mode)
+        sampler = job.sampler or ("ddpm" if mode == "retarget" else "ddim")
         if sampler not in SAMPLERS:
             raise BlendError(f"unknown sampler {sampler!r} (choose {', '.join(SAMPLERS)})")
         if ref.clip is None and mode != "retarget":
@@ -169,67 +287,41 @@ class BlendEngine:
                 f"{ref.character.name}: a rest pose alone can only be a "
                 "retargeting reference (mode=retarget)"
             )
-        if repetitions < 1:
-            raise BlendError(f"repetitions must be >= 1, got {repetitions}")
+        if job.repetitions < 1:
+            raise BlendError(f"repetitions must be >= 1, got {job.repetitions}")
         for s in (ref, tgt):  # name the input, not just the timeline
-            if mode != "retarget" and s.clip is not None and s.n_frames < overlap:
+            if mode != "retarget" and s.clip is not None and s.n_frames < job.overlap:
                 raise BlendError(
                     f"{s.source}: {s.n_frames} frames, shorter than the overlap "
-                    f"({overlap}); pass a smaller overlap= or a longer clip"
+                    f"({job.overlap}); pass a smaller overlap= or a longer clip"
                 )
-        tl = Timeline(ref.n_frames, tgt.n_frames, overlap, mode)
-        alpha = tl.alpha(schedule)
-        sched = self.noise_schedule(steps)
-        g = torch.Generator().manual_seed(int(seed))
-        timings: dict[str, float] = {}
-
-        t0 = time.perf_counter()
-        pair = self.batch([ref.sample(), tgt.sample()])
-        z_pair = self.encode(pair)
-        timings["encode"] = time.perf_counter() - t0
-
-        use_inversion = inversion and sampler == "ddim"
-        inv = {}
-        t0 = time.perf_counter()
-        if use_inversion and mode != "retarget":
-            # the target's noise is only reused on its own skeleton
-            todo = pair if mode == "in_skel" else self.batch([ref.sample()])
-            z_inv = None if z_pair is None else z_pair[: len(todo), : todo.motion.shape[1] + 1]
-            noise = self.invert(todo, z_inv, sched)
-            inv["ref"] = noise[0, : ref.n_frames, : ref.character.n_joints]
-            if mode == "in_skel":
-                inv["tgt"] = noise[1, : tgt.n_frames, : tgt.character.n_joints]
-        timings["inversion"] = time.perf_counter() - t0
-
-        t0 = time.perf_counter()
-        z = (
-            None
-            if z_pair is None
-            else self._mixed_codes(z_pair, tl, alpha, ref.n_frames, tgt.n_frames)
-        )
-        n_j = ref.character.n_joints
-        x_T = torch.randn((repetitions, tl.n_out, n_j, 13), generator=g).to(self.device)
-        if inv:
-            x_T = self._aligned_noise(x_T, inv, tl, alpha)
-        out_shape = np.zeros((tl.n_out, n_j, 13))
-        batch = self.batch([ref.sample(out_shape)] * repetitions)
-        z_rep = None if z is None else z.expand(repetitions, -1, -1)
-        x0 = self.sample(batch, z_rep, x_T, sched, sampler, g)
-        timings["sampling"] = time.perf_counter() - t0
-        c = ref.character
-        feats = denormalize(
-            x0.cpu().double().numpy(), c.mean.astype(np.float64), c.std.astype(np.float64)
-        )
-        return BlendResult(
-            feats,
-            tl,
-            alpha,
+        tl = Timeline(ref.n_frames, tgt.n_frames, job.overlap, mode)
+        return _Plan(
+            job,
+            mode,
             sampler,
-            sched.num_steps,
-            int(seed),
-            timings,
-            {k: v.cpu().numpy() for k, v in inv.items()},
+            tl,
+            tl.alpha(job.schedule or Schedule()),
+            torch.Generator().manual_seed(int(job.seed)),
+            # the target's noise is only reused on its own skeleton
+            invert=job.inversion and sampler == "ddim" and mode != "retarget",
         )
+
+    def _chain_noise(self, plans: list[_Plan]):
+        """Per-step noise of a stochastic chain: each job's rows from its own generator, drawn
+        with its own shapes (so a job batched with others gets the draws it gets alone)."""
+
+        def draw(x: torch.Tensor) -> torch.Tensor:
+            out = torch.zeros_like(x)
+            row = 0
+            for p in plans:
+                n, t, j = p.job.repetitions, p.timeline.n_out, p.job.ref.character.n_joints
+                e = torch.randn((n, t, j, x.shape[-1]), generator=p.generator, dtype=x.dtype)
+                out[row : row + n, :t, :j] = e.to(x.device)
+                row += n
+            return out
+
+        return draw
 
     def _mixed_codes(
         self, z_pair: torch.Tensor, tl: Timeline, alpha: np.ndarray, n_ref: int, n_tgt: int
@@ -266,6 +358,16 @@ class BlendEngine:
             v1 = (other if other is not None else x_T[r, s:e]).reshape(e - s, -1)
             x[r, s:e] = slerp(ref_inv[s:e].reshape(e - s, -1), v1, a).reshape(e - s, *x.shape[2:])
         return x
+
+
+def _stack_padded(parts: list[torch.Tensor], tail: tuple) -> torch.Tensor:
+    """Concatenate (n_i, *shape_i) tensors along rows, zero-padded to ``tail``."""
+    out = parts[0].new_zeros((sum(len(p) for p in parts), *tail))
+    row = 0
+    for p in parts:
+        out[(slice(row, row + len(p)), *(slice(0, n) for n in p.shape[1:]))] = p
+        row += len(p)
+    return out
 
 
 def _to(b: MotionBatch, device: torch.device) -> MotionBatch:

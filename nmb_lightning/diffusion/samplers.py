@@ -103,11 +103,16 @@ def ddim_invert_loop(model: Model, x0: torch.Tensor, sched: NoiseSchedule) -> to
 
 
 def ddpm_sample_loop(
-    model: Model, x_T: torch.Tensor, sched: NoiseSchedule, generator: torch.Generator | None = None
+    model: Model,
+    x_T: torch.Tensor,
+    sched: NoiseSchedule,
+    generator: torch.Generator | None = None,
+    noise_fn: Callable[[torch.Tensor], torch.Tensor] | None = None,
 ) -> torch.Tensor:
+    """``noise_fn(x)``, when given, draws each step's noise (batched blends draw per job)."""
     x = x_T
     for i in reversed(range(sched.num_steps)):
-        noise = _randn(x, generator)
+        noise = noise_fn(x) if noise_fn is not None else _randn(x, generator)
         x = ddpm_step(x, model(x, _t(sched, i, x)), sched, i, noise)
     return x
 

@@ -4,6 +4,11 @@ Both call PyTorch's fused ``scaled_dot_product_attention`` on 5-D (batch, frame|
 token, dim) tensors with an additive float mask that broadcasts over the extra axes and carries
 the padding mask and, for the spatial case, the learned distance/relation biases.
 Padded query rows attend to themselves so no row is fully masked (which would give NaN).
+
+What depends only on the batch (the additive padding masks, the pairs' one-hot codes) is built
+once per ``cond`` dict and shared by every layer and every sampling step (:func:`shared`); the
+1/√d scaling is folded into the small per-type tables and into q, never applied to a J×J or
+T×T tensor; dropout's rescaling is applied to the attention output, not to the probabilities.
 """
 
 from __future__ import annotations
@@ -14,9 +19,31 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .dropout import FastDropout, fast_dropout
+from .dropout import FastDropout, keep_mask, uses_torch_kernel
 
 NEG = -1e9
+SHARED = "_shared"  # the cond key of the per-batch tensors (see :func:`shared`)
+
+
+def shared(cond: dict, name: str, like: torch.Tensor, build) -> torch.Tensor:
+    """``build()`` once per ``cond`` dict (one batch), reused by every layer and sampling step.
+
+    Keyed by dtype, device and inference mode (a tensor made under ``inference_mode`` cannot
+    be saved for a later backward); the masks and codes carry no gradient.
+    """
+    store = cond.setdefault(SHARED, {})
+    key = (name, like.dtype, like.device, torch.is_inference_mode_enabled())
+    if key not in store:
+        store[key] = build()
+    return store[key]
+
+
+def additive_mask(allowed: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """(B, N, N) bool → (B, 1, 1, N, N) float: 0 where allowed or on the diagonal, else NEG."""
+    n = allowed.shape[-1]
+    allowed = allowed | torch.eye(n, dtype=torch.bool, device=allowed.device)
+    mask = torch.zeros(allowed.shape, device=allowed.device, dtype=dtype)
+    return mask.masked_fill_(~allowed, NEG)[:, None, None]
 
 
 def attend(
@@ -24,33 +51,43 @@ def attend(
 ) -> torch.Tensor:
     """softmax(q kᵀ/√d + mask) v with dropout p on the probabilities while training.
 
-    Without dropout this is PyTorch's fused kernel; with it, the probabilities are dropped by
-    :func:`fast_dropout` (the fused CPU path would draw a Bernoulli per attention weight).
+    Without dropout this is PyTorch's fused kernel; with it, the probabilities are dropped
+    with the byte mask of :mod:`.dropout` (the fused CPU path would draw a Bernoulli per
+    attention weight) and the keep-rate rescaling is applied to the (smaller) output.
     """
     if not training or p <= 0:
         return _fused(q, k, v, mask)
-    scores = (q @ k.transpose(-1, -2)) / math.sqrt(q.shape[-1]) + mask
-    return fast_dropout(torch.softmax(scores, dim=-1), p, True) @ v
+    if uses_torch_kernel(q):
+        return F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
+    scores = torch.matmul(q * (1.0 / math.sqrt(q.shape[-1])), k.transpose(-1, -2)).add_(mask)
+    probs = torch.softmax(scores, dim=-1)
+    keep, scale = keep_mask(probs.shape, p, probs.device)
+    return torch.matmul(probs * keep, v).mul_(scale)
 
 
 def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """The fused kernel on 4-D views: with 5-D inputs PyTorch's CPU dispatcher falls back to
-    its unfused path (3.7x slower for the temporal attention of a 112-frame blend)."""
+    its unfused path (3.7x slower for the temporal attention of a 112-frame blend).
+
+    A mask that varies over the second axis (spatial: per frame and head) groups (batch ·
+    frame, head), where q, k, v are views; a mask shared by it (temporal: per batch) groups
+    (batch, joint · head), so the mask broadcasts instead of being copied per joint.
+    """
     if q.dim() != 5:
         return F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
-    lead, (h, n_q, dh) = q.shape[:2], q.shape[2:]
-    n_k = k.shape[-2]
-    if mask.shape[0] == 1 and mask.shape[1] == 1:
-        m4 = mask.reshape(1, mask.shape[2], n_q, n_k)
+    (b, a, h, n_q, dh), n_k = q.shape, k.shape[-2]
+    if mask.shape[1] == 1 and mask.shape[2] == 1:
+        shape, m4 = (b, a * h), mask.reshape(mask.shape[0], 1, n_q, n_k)
     else:
-        m4 = mask.expand(*lead, mask.shape[2], n_q, n_k).reshape(-1, mask.shape[2], n_q, n_k)
+        shape = (b * a, h)
+        m4 = mask.expand(b, a, h, n_q, n_k).reshape(b * a, h, n_q, n_k)
     out = F.scaled_dot_product_attention(
-        q.reshape(-1, h, n_q, dh),
-        k.reshape(-1, h, n_k, dh),
-        v.reshape(-1, h, n_k, dh),
+        q.reshape(*shape, n_q, dh),
+        k.reshape(*shape, n_k, dh),
+        v.reshape(*shape, n_k, dh),
         attn_mask=m4,
     )
-    return out.view(*lead, h, n_q, dh)
+    return out.view(b, a, h, n_q, dh)
 
 
 class RelationTables(nn.Module):
@@ -104,21 +141,29 @@ class SpatialAttention(nn.Module):
         self.p = dropout
         self.tables = tables if tables is not None else RelationTables(d, heads, n_codes, n_codes)
 
-    def forward(
-        self,
-        h: torch.Tensor,
-        distances: torch.Tensor,
-        relations: torch.Tensor,
-        joint_mask: torch.Tensor,
-    ) -> torch.Tensor:
-        """h (B, T, J, d); distances, relations (B, J, J) long; joint_mask (B, J) bool."""
+    def forward(self, h: torch.Tensor, cond: dict) -> torch.Tensor:
+        """h (B, T, J, d); cond's distances, relations (B, J, J) long, joint_mask (B, J) bool."""
+        distances, relations = cond["distances"], cond["relations"]
+        joint_mask = cond["joint_mask"]
         b, t, j, d = h.shape
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 1, 4, 2, 5)
         tab = self.tables
-        n_dist = tab.dist_q.shape[0]
-        onehot = _code_onehot(distances, relations, n_dist, tab.rel_q.shape[0], h.dtype)
-        e_q = torch.cat([tab.per_head(tab.dist_q), tab.per_head(tab.rel_q)])  # (K, H, dh)
-        e_k = torch.cat([tab.per_head(tab.dist_k), tab.per_head(tab.rel_k)])
+        n_dist, n_rel = tab.dist_q.shape[0], tab.rel_q.shape[0]
+        onehot = shared(
+            cond,
+            f"codes{n_dist}+{n_rel}",
+            h,
+            lambda: _code_onehot(distances, relations, n_dist, n_rel, h.dtype),
+        )
+        pad = shared(
+            cond,
+            "spatial_mask",
+            h,
+            lambda: additive_mask(joint_mask[:, :, None] & joint_mask[:, None, :], h.dtype),
+        )
+        scale = 1.0 / math.sqrt(self.dh)  # on the (K, H, dh) tables, not on the J×J bias
+        e_q = torch.cat([tab.per_head(tab.dist_q), tab.per_head(tab.rel_q)]) * scale
+        e_k = torch.cat([tab.per_head(tab.dist_k), tab.per_head(tab.rel_k)]) * scale
         scores = torch.einsum("bthid,khd->bthik", q, e_q)  # (B, T, H, J, K)
         if self.bias_form == "key_i":
             scores = scores + torch.einsum("bthid,khd->bthik", k, e_k)
@@ -126,11 +171,7 @@ class SpatialAttention(nn.Module):
         if self.bias_form == "standard":  # k_j · E[code_ij]
             k_scores = torch.einsum("bthjd,khd->bthjk", k, e_k)
             bias = bias + torch.einsum("bthjk,bijk->bthij", k_scores, onehot)
-        allowed = joint_mask[:, :, None] & joint_mask[:, None, :]
-        allowed = allowed | torch.eye(j, dtype=torch.bool, device=h.device)
-        mask = torch.zeros(b, j, j, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
-        attn_mask = bias / math.sqrt(self.dh) + mask[:, None, None]
-        attn = attend(q, k, v, attn_mask, self.p, self.training)
+        attn = attend(q, k, v, bias + pad, self.p, self.training)
         attn = attn.permute(0, 1, 3, 2, 4).reshape(b, t, j, d)  # (B, T, J, H·dh)
         return self.drop(self.out(attn))
 
@@ -146,12 +187,13 @@ class TemporalAttention(nn.Module):
         self.drop = FastDropout(dropout)
         self.p = dropout
 
-    def forward(self, h: torch.Tensor, temporal_mask: torch.Tensor) -> torch.Tensor:
-        """h (B, T, J, d); temporal_mask (B, T, T) bool (True = may attend)."""
+    def forward(self, h: torch.Tensor, cond: dict) -> torch.Tensor:
+        """h (B, T, J, d); cond's temporal_mask (B, T, T) bool (True = may attend)."""
         b, t, j, d = h.shape
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 2, 4, 1, 5)
-        allowed = temporal_mask | torch.eye(t, dtype=torch.bool, device=h.device)
-        mask = torch.zeros(b, t, t, device=h.device, dtype=h.dtype).masked_fill(~allowed, NEG)
-        attn = attend(q, k, v, mask[:, None, None], self.p, self.training)
+        mask = shared(
+            cond, "temporal_mask", h, lambda: additive_mask(cond["temporal_mask"], h.dtype)
+        )
+        attn = attend(q, k, v, mask, self.p, self.training)
         attn = attn.permute(0, 3, 1, 2, 4).reshape(b, t, j, d)  # (B, J, H, T, dh) -> (B, T, J, d)
         return self.drop(self.out(attn))

@@ -4,9 +4,11 @@
 an FFN's element-wise work. Here the mask comes from random bytes (keep when byte >= round(256p)),
 so the drop rate is p rounded to 1/256 (0.1 -> 0.1016) and the kept values are rescaled by the
 exact keep rate. The bytes are drawn as 64-bit words, eight at a time (the generator's cost is
-per draw, not per bit), and the scaling happens in place on the masked copy; on GPU the standard
-kernel is used. ``python -m nmb_lightning.bench dropout`` times it against the per-byte mask
-and torch's kernel.
+per draw, not per bit). The masked product is one pass (a multiply by the boolean mask, which
+autograd saves as bytes) and the rescaling happens in place; callers that multiply next can fold
+the rescaling into a smaller tensor (:func:`keep_mask`). On GPU, and inside ``torch.compile``
+(where inductor fuses its own RNG), the standard kernel is used. ``python -m
+nmb_lightning.bench dropout`` times it against the per-byte mask and torch's kernel.
 """
 
 from __future__ import annotations
@@ -26,14 +28,25 @@ def random_bytes(shape: torch.Size | tuple[int, ...], device: torch.device) -> t
     return words.view(torch.uint8)[:n].view(shape)
 
 
+def keep_mask(
+    shape: torch.Size | tuple[int, ...], p: float, device: torch.device
+) -> tuple[torch.Tensor, float]:
+    """(bool keep mask with drop rate p rounded to 1/256, the matching rescale factor)."""
+    threshold = int(round(p * 256))
+    return random_bytes(shape, device) >= threshold, 256.0 / (256 - threshold)
+
+
+def uses_torch_kernel(x: torch.Tensor) -> bool:
+    return x.is_cuda or torch.compiler.is_compiling()
+
+
 def fast_dropout(x: torch.Tensor, p: float, training: bool) -> torch.Tensor:
     if not training or p <= 0:
         return x
-    if x.is_cuda:
+    if uses_torch_kernel(x):
         return nn.functional.dropout(x, p, True)
-    threshold = int(round(p * 256))
-    drop = random_bytes(x.shape, x.device) < threshold
-    return x.masked_fill(drop, 0.0).mul_(256.0 / (256 - threshold))
+    keep, scale = keep_mask(x.shape, p, x.device)
+    return (x * keep).mul_(scale)
 
 
 class FastDropout(nn.Module):

@@ -74,10 +74,8 @@ class STTLayer(nn.Module):
     ) -> torch.Tensor:
         if self.time is not None:
             h = h + self.time(temb)[:, None, None, :]
-        h = self.norm_s(
-            h + self.spatial(h, cond["distances"], cond["relations"], cond["joint_mask"])
-        )
-        h = self.norm_t(h + self.temporal(h, cond["temporal_mask"]))
+        h = self.norm_s(h + self.spatial(h, cond))
+        h = self.norm_t(h + self.temporal(h, cond))
         if self.placement == "inside":
             h = self.norm_m(h + self.modulation(h, z))
         h = self.norm_f(h + self.ffn(h))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .attention import RelationTables
+from .attention import SHARED, RelationTables
 from .dropout import FastDropout
 from .embedding import EnrichmentBlock, sinusoidal
 from .layers import STTLayer
@@ -79,8 +79,8 @@ def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tu
         out[:, j:, :j] = REAL_VIRTUAL
         return out.masked_fill(eye | ~pair_ok, 0)
 
-    cond = {
-        **cond,
+    cond = {  # a new batch shape: none of the caller's shared masks apply
+        **{k: v for k, v in cond.items() if k != SHARED},
         "joint_mask": mask,
         "distances": extend(cond["distances"]),
         "relations": extend(cond["relations"]),
