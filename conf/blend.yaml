@@ -31,6 +31,7 @@ out_dir: ${hydra:runtime.output_dir}
 gif: true
 mp4: false               # also an MP4 when ffmpeg is on PATH
 device: cpu
+progress: false          # print "progress <stage> <k>/<n>" after each denoising call
 debug_errors: false
 
 hydra:

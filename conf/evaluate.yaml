@@ -26,7 +26,8 @@ schedule:                # +schedule=linear|ease|ease2|constant
   strength: 1.0
   value: 0.5
 repetitions: 5           # samples per pair for the stochastic settings
-batch_size: 8            # pairs per denoising call (1: one at a time; same metrics, slower)
+batch_size: auto         # pairs per denoising call, one skeleton per batch; auto: 1 on CPU (where
+                         # batching measured slower), 8 on GPU; same metrics either way
 pool_cap: 30
 seed: 0
 reconstruction: hybrid

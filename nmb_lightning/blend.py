@@ -18,6 +18,9 @@ def blend(cfg: DictConfig) -> dict:
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
     faces = list(cfg.face_joints) if cfg.face_joints else None
+    engine = make_engine(model, cfg.device, cfg.get("spacing", "ddim"))
+    if cfg.get("progress"):  # machine-readable lines for front ends (the Blender add-on)
+        engine.progress = lambda stage, k, n: print(f"progress {stage} {k}/{n}", flush=True)
     out = blend_clips(
         model,
         str(cfg.ref),
@@ -42,7 +45,7 @@ def blend(cfg: DictConfig) -> dict:
         side_cache_root=Path(cfg.paths.data_dir) / "cache" / "adhoc",
         ref_range=_range(cfg.ref_range),
         tgt_range=_range(cfg.tgt_range),
-        engine=make_engine(model, cfg.device, cfg.get("spacing", "ddim")),
+        engine=engine,
     )
     print("\n".join(summary_lines(out)))
     return out.timings

@@ -39,6 +39,15 @@ def _check_setting(s: str) -> None:
         raise ValueError(f"unknown setting {s!r} (choose {', '.join(SETTINGS)})")
 
 
+def _batch_size(value, device: str) -> int:
+    """``auto``: one pair per denoising call on a CPU, 8 on a GPU. Measured on the 2-core VM
+    (``python -m nmb_lightning.bench evaluate``), batching pairs is slower there: the padding
+    to the longest clip costs more than the calls it saves."""
+    if str(value) == "auto":
+        return 1 if device == "cpu" else 8
+    return int(value)
+
+
 def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     """The one evaluation path (the CLI, training's ``evaluate=``): every setting and method
     of ``cfg`` on a loaded model, on ``cfg.cache_dir`` or its training cache, on
@@ -74,7 +83,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         seed=int(cfg.seed),
         reconstruction=cfg.reconstruction,
         metric_source=cfg.metric_source,
-        batch_size=int(cfg.get("batch_size", 8)),
+        batch_size=_batch_size(cfg.get("batch_size", "auto"), str(cfg.device)),
     )
     fid = None
     if cfg.get("fid_ckpt"):

@@ -78,12 +78,27 @@ def in_fresh_process(target, *args, timeout: float = 900):
     """Run ``target(*args, queue)`` in a spawned process and return what it puts on the queue:
     that process's peak RSS is the measurement's own."""
     import multiprocessing as mp
+    import queue
+    import time
 
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     p = ctx.Process(target=target, args=(*args, q))
     p.start()
+    deadline = time.monotonic() + timeout
     try:
-        return q.get(timeout=timeout)
+        while True:  # a child that dies (its traceback is on stderr) fails the benchmark now
+            try:
+                return q.get(timeout=1.0)
+            except queue.Empty:
+                if not p.is_alive():
+                    raise RuntimeError(
+                        f"benchmark process {target.__name__} exited with code {p.exitcode} "
+                        "before reporting (its error is above)"
+                    ) from None
+                if time.monotonic() > deadline:
+                    raise TimeoutError(
+                        f"benchmark process {target.__name__}: {timeout} s"
+                    ) from None
     finally:
         p.join(timeout=60)

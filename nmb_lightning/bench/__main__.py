@@ -19,6 +19,7 @@ from pathlib import Path  # noqa: E402
 from . import REGISTRY, Result  # noqa: E402
 from . import anchor as _anchor  # noqa: E402,F401
 from . import blend as _blend  # noqa: E402,F401  (each module registers its benchmarks)
+from . import evaluate as _evaluate  # noqa: E402,F401
 from . import gpu as _gpu  # noqa: E402,F401
 from . import metrics as _metrics  # noqa: E402,F401
 from . import motion as _motion  # noqa: E402,F401

@@ -7,6 +7,7 @@ repetitions of a stochastic blend are sampled as one batch.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,6 +107,8 @@ class BlendEngine:
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
+        # progress(stage, done, total) after each denoising call: the CLI's progress lines
+        self.progress: Callable[[str, int, int], None] | None = None
 
     # --- pieces ------------------------------------------------------------------------------
     def batch(self, samples: list[dict]) -> MotionBatch:
@@ -139,17 +142,30 @@ class BlendEngine:
         None for an unconditioned model."""
         return self.net.encode(batch.motion, batch.condition())
 
-    def _denoiser(self, batch: MotionBatch, z: torch.Tensor | None):
+    def _denoiser(
+        self, batch: MotionBatch, z: torch.Tensor | None, stage: str = "", total: int = 0
+    ):
         """x̂0 = f(x_t, t) on this batch's skeletons with these codes, for the diffusion loops."""
         cond = batch.condition()
-        return lambda x, t: self.net(x, t, cond, z)
+        if self.progress is None:
+            return lambda x, t: self.net(x, t, cond, z)
+        done = [0]
+
+        def model(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            out = self.net(x, t, cond, z)
+            done[0] += 1
+            self.progress(stage, done[0], total)
+            return out
+
+        return model
 
     @torch.no_grad()
     def invert(
         self, batch: MotionBatch, z: torch.Tensor | None, sched: NoiseSchedule
     ) -> torch.Tensor:
         """DDIM inversion of each clip on its own skeleton with its own code (spec E.2)."""
-        return ddim_invert_loop(self._denoiser(batch, z), batch.motion, sched)
+        model = self._denoiser(batch, z, "inversion", sched.num_steps)
+        return ddim_invert_loop(model, batch.motion, sched)
 
     @torch.no_grad()
     def sample(
@@ -163,7 +179,7 @@ class BlendEngine:
         noise=None,
     ) -> torch.Tensor:
         """``noise(x)``: a DDPM chain's per-step noise (default: ``generator``'s draws)."""
-        model = self._denoiser(batch, z)
+        model = self._denoiser(batch, z, "sampling", sched.num_steps)
         if sampler == "ddim":
             return ddim_sample_loop(model, x_T, sched)
         return ddpm_sample_loop(model, x_T, sched, generator, noise)

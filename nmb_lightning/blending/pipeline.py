@@ -158,6 +158,7 @@ def blend_clips(
         "reconstruction": reconstruction,
         "space": space,
         "schedule": vars(schedule or Schedule()),
+        "alpha": [round(float(a), 6) for a in result.alpha],  # the target's weight per frame
     }
     exported, files = [], []
     n_rep = len(result.features)

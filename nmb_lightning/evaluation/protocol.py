@@ -298,7 +298,7 @@ def evaluate_pairs(
     for k, (r, t) in enumerate(pairs):
         ref, tgt = ev.subject(r), ev.subject(t)
         if batched and k not in made:  # the next batch of pairs through the model at once
-            chunk = range(k, min(k + ev.cfg.batch_size, len(pairs)))
+            chunk = _batch_of(pairs, k, ev.cfg.batch_size)
             subjects = [(ev.subject(pairs[i][0]), ev.subject(pairs[i][1])) for i in chunk]
             outs = ev.blends(
                 setting,
@@ -350,6 +350,17 @@ def evaluate_pairs(
     if strip is not None:
         out["_strip"] = strip  # not for JSON: evaluate.py saves it beside metrics.json
     return out
+
+
+def _batch_of(pairs: list[tuple[str, str]], k: int, size: int) -> range:
+    """Pairs k, k+1, ... (at most ``size``) whose reference is the same character: one
+    skeleton per batch, so padding only evens out clip lengths (mixing skeletons pads every
+    clip to the largest one's joints, which costs more than batching saves on a CPU)."""
+    char = pairs[k][0].split("/", 1)[0]
+    end = k + 1
+    while end < min(k + size, len(pairs)) and pairs[end][0].split("/", 1)[0] == char:
+        end += 1
+    return range(k, end)
 
 
 def _fmt(m: dict, se: bool = False) -> str:

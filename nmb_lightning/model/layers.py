@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .attention import RelationTables, SpatialAttention, TemporalAttention
@@ -10,7 +11,12 @@ from .dropout import FastDropout
 
 
 class SemanticModulation(nn.Module):
-    """Δ = Dropout(W_out(φ(z) ⊙ σ(MLP([h; z])))) with MLP = Linear(2d→d) → LN → GELU → Linear."""
+    """Δ = Dropout(W_out(φ(z) ⊙ σ(MLP([h; z])))) with MLP = Linear(2d→d) → LN → GELU → Linear.
+
+    z is one code per frame, the same for every joint, so its part of the first Linear and
+    φ(z) are computed per frame and broadcast over joints (the concatenation [h; z] is never
+    built): the same function with J times fewer products for the z half.
+    """
 
     def __init__(self, d: int, dropout: float = 0.1):
         super().__init__()
@@ -21,9 +27,12 @@ class SemanticModulation(nn.Module):
 
     def forward(self, h: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """h (B, T, J, d); z (B, T, d), one code per frame, broadcast over joints."""
-        zj = z[:, :, None, :].expand_as(h)
-        g = torch.sigmoid(self.gate(torch.cat([h, zj], dim=-1)))
-        return self.drop(self.out(self.value(zj) * g))
+        first, rest = self.gate[0], self.gate[1:]
+        d = h.shape[-1]
+        w_h, w_z = first.weight[:, :d], first.weight[:, d:]
+        pre = F.linear(h, w_h, first.bias) + F.linear(z, w_z)[:, :, None, :]
+        g = torch.sigmoid(rest(pre))
+        return self.drop(self.out(self.value(z)[:, :, None, :] * g))
 
 
 class STTLayer(nn.Module):
