@@ -86,6 +86,19 @@ class NMBSettings(bpy.types.PropertyGroup):
         description="Leave empty to blend two actions of the reference armature",
     )
     tgt_action: PointerProperty(name="Target action", type=bpy.types.Action)
+    ref_character: StringProperty(
+        name="Reference character",
+        description="The character's name as the model and its face-joint tables know it "
+        "(Truebones: e.g. Chicken); empty: the armature's name",
+        default="",
+    )
+    tgt_character: StringProperty(name="Target character", default="")
+    face_joints: StringProperty(
+        name="Face joints",
+        description="For a skeleton no table knows: right hip, left hip, right shoulder, left "
+        "shoulder bone names, comma-separated (they define the facing direction)",
+        default="",
+    )
     checkpoint: StringProperty(name="Checkpoint", subtype="FILE_PATH", default="")
     overlap: IntProperty(name="Overlap", default=30, min=1, description="Transition frames")
     schedule: EnumProperty(
@@ -288,12 +301,18 @@ def _bake_onto(context, src, dst, name: str):
                 axis, angle = rot.to_axis_angle()
                 r = [angle, *axis]
             else:
-                e = rot.to_euler(mode, prev.get(b.name))
+                e = rot.to_euler(mode, prev[b.name]) if b.name in prev else rot.to_euler(mode)
                 prev[b.name] = e
                 r = list(e)
             values[b.name].append((list(loc), r))
+    # bones the result does not have (e.g. a static dummy root the data pipeline drops) are
+    # keyed at rest, so they do not keep whatever pose the previous action left
+    still = [b for b in dst.pose.bones if b.name not in values]
+    for b in still:
+        r = {"QUATERNION": [1.0, 0, 0, 0], "AXIS_ANGLE": [0.0, 0, 1, 0]}.get(b.rotation_mode)
+        values[b.name] = [([0.0, 0.0, 0.0], r or [0.0, 0.0, 0.0])] * len(frames)
     action = bpy.data.actions.new(name)
-    for b in bones:
+    for b in bones + still:
         path_rot = {
             "QUATERNION": "rotation_quaternion",
             "AXIS_ANGLE": "rotation_axis_angle",
@@ -409,9 +428,15 @@ class NMB_OT_blend(bpy.types.Operator):
         prefs = context.preferences.addons[__name__].preferences
         self.workdir = Path(tempfile.mkdtemp(prefix="nmb_blend_"))
         self.keep = prefs.keep_files
+        t_export = time.perf_counter()
         folders = {}
-        for arm in {st.ref_armature, tgt_arm}:
-            folder = self.workdir / re.sub(r"[^A-Za-z0-9_]+", "_", arm.name)
+        names = {tgt_arm: st.tgt_character, st.ref_armature: st.ref_character}
+        for arm in (st.ref_armature, tgt_arm):
+            if arm in folders:
+                continue
+            folder = self.workdir / re.sub(r"[^A-Za-z0-9_]+", "_", names[arm] or arm.name)
+            if folder.exists():
+                folder = folder.with_name(folder.name + "_target")
             folder.mkdir()
             _export_bvh(context, arm, None, folder / f"{folder.name}_TPOSE.bvh", st.up_axis)
             folders[arm] = folder
@@ -429,6 +454,7 @@ class NMB_OT_blend(bpy.types.Operator):
         )
         tgt = clip(tgt_arm, st.tgt_action)
         self.out_dir = self.workdir / "out"
+        self.t_export = time.perf_counter() - t_export
         cmd = [
             python,
             "-m",
@@ -450,6 +476,11 @@ class NMB_OT_blend(bpy.types.Operator):
         ]
         if st.sampler != "auto":
             cmd.append(f"sampler={st.sampler}")
+        faces = [f.strip() for f in st.face_joints.split(",") if f.strip()]
+        if faces:
+            if len(faces) != 4:
+                return "face joints: four bone names (r_hip, l_hip, r_shoulder, l_shoulder)"
+            cmd.append("face_joints=[" + ",".join(faces) + "]")
         env = dict(os.environ)
         env.setdefault("HF_HUB_OFFLINE", "1")
         env.setdefault("WANDB_MODE", "offline")
@@ -513,11 +544,15 @@ class NMB_OT_blend(bpy.types.Operator):
             _nla_crossfade(context, arm, st.ref_action, st.tgt_action, zones, 1.5 * width)
         context.scene.frame_end = max(context.scene.frame_end, zones["frames"])
         t_import = time.perf_counter() - t0
-        created[0]["nmb_seconds"] = {"command": t_cli, "import": t_import}
+        created[0]["nmb_seconds"] = {
+            "export": self.t_export,
+            "command": t_cli,
+            "import": t_import,
+        }
         self.report(
             {"INFO"},
-            f"NMB: {created[0].name}, {zones['frames']} frames "
-            f"(command {t_cli:.1f} s, import {t_import:.1f} s)",
+            f"NMB: {created[0].name}, {zones['frames']} frames (export {self.t_export:.1f} s, "
+            f"command {t_cli:.1f} s, import {t_import:.1f} s)",
         )
         self._cleanup()
         return {"FINISHED"}
@@ -615,6 +650,9 @@ class NMB_PT_panel(bpy.types.Panel):
         col.prop(st, "ref_action")
         col.prop(st, "tgt_armature")
         col.prop(st, "tgt_action")
+        col.prop(st, "ref_character")
+        col.prop(st, "tgt_character")
+        col.prop(st, "face_joints")
         col.separator()
         col.prop(st, "checkpoint")
         col.prop(st, "mode")
