@@ -145,7 +145,8 @@ def bench_anchor(repeats: int) -> list[Result]:
         )
         ratios = {"ours_padded": (med["ours_padded"] / med["ours"], "ours unpadded (x slower)")}
         if "anytop" in med:  # how many times faster than the reference's own code
-            ratios["ours"] = (med["anytop"] / med["ours"], "the reference unpadded (x faster)")
+            if what == "call":  # a step of ours also trains the encoder: no like-for-like ratio
+                ratios["ours"] = (med["anytop"] / med["ours"], "the reference unpadded (x faster)")
             if "ours_decoder_only" in med:
                 ratios["ours_decoder_only"] = (
                     med["anytop"] / med["ours_decoder_only"],

@@ -1,0 +1,139 @@
+"""Why a checkpoint's blends jitter: the figures that explain it, per checkpoint.
+
+For in-skeleton pairs blended with DDIM inversion (the paper's setting):
+
+- ``t0_error``: RMS of x̂0 − x0 when the model denoises a clean clip at t = 0 (normalised
+  units). The first inversion step divides it by √(1 − ᾱ₀), so a model that is inexact here
+  inverts to noise far from N(0, 1);
+- ``noise_std``: the standard deviation of the DDIM-inverted noise of the inputs (1 for an
+  exact model and Gaussian data);
+- ``pure_ref_error``: mean root-relative joint error of the blend's pure-reference zone against
+  the reference (canonical units): how well inversion + sampling give the input back;
+- ``jitter``: RMS second difference of root-relative joint positions per frame (canonical
+  units) of the output's transition, and ``jitter_ratio`` = that over the same figure of the
+  two input clips (1: as smooth as real motion).
+
+``python -m nmb_lightning.evaluation.diagnostics CKPT [CKPT ...] [--steps 20] [--pairs 8]``
+prints one row per checkpoint (a learning curve when given a run's step checkpoints).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..blending.engine import BlendEngine
+from ..blending.subjects import Subject, cached_subject
+from ..data.cache import MotionCache
+from ..motion import positions_from_features
+
+FIELDS = ("t0_error", "noise_std", "pure_ref_error", "jitter", "jitter_ratio")
+
+
+def jitter(positions: np.ndarray) -> float:
+    """RMS over frames and joints of ‖p(t+1) − 2p(t) + p(t−1)‖, root-relative (T, J, 3)."""
+    p = positions - positions[:, :1]
+    if len(p) < 3:
+        return float("nan")
+    acc = p[2:] - 2 * p[1:-1] + p[:-2]
+    return float(np.sqrt((np.linalg.norm(acc, axis=-1) ** 2).mean()))
+
+
+@torch.no_grad()
+def t0_error(engine: BlendEngine, subjects: list[Subject]) -> float:
+    """RMS of x̂0(x0, t = 0) − x0 over the real entries of these clips."""
+    batch = engine.batch([s.sample() for s in subjects])
+    z = engine.encode(batch)
+    t = torch.zeros(len(batch), dtype=torch.long, device=batch.motion.device)
+    pred = engine.net(batch.motion, t, batch.condition(), z)
+    real = (batch.frame_mask[:, :, None] & batch.joint_mask[:, None, :])[..., None]
+    err = ((pred - batch.motion) ** 2 * real).sum() / (real.sum() * pred.shape[-1])
+    return float(err.sqrt())
+
+
+def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, seed: int) -> dict:
+    res = engine.blend(ref, tgt, overlap=30, steps=steps, seed=seed, mode="in_skel")
+    s, e = res.timeline.transition
+    out = positions_from_features(res.features[0])
+    ref_pos = positions_from_features(ref.features)
+    rr = out[:s] - out[:s, :1] * np.array([1.0, 0.0, 1.0])
+    rr_ref = ref_pos[:s] - ref_pos[:s, :1] * np.array([1.0, 0.0, 1.0])
+    real = np.mean([jitter(positions_from_features(x.features)) for x in (ref, tgt)])
+    window = out[max(s - 1, 0) : e + 1]
+    return {
+        "t0_error": t0_error(engine, [ref, tgt]),
+        "noise_std": float(np.std(np.concatenate([v.ravel() for v in res.inverted.values()]))),
+        "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
+        "jitter": jitter(window),
+        "jitter_ratio": jitter(window) / real if real > 0 else float("nan"),
+    }
+
+
+def diagnose(
+    engine: BlendEngine,
+    cache: MotionCache,
+    pairs: list[tuple[str, str]],
+    steps: int = 20,
+    seed: int = 0,
+) -> dict:
+    """The mean of each figure over the pairs, and the per-pair values."""
+    rows = []
+    for k, (r, t) in enumerate(pairs):
+        subs = [cached_subject(cache, *spec.split("/", 1), source=spec) for spec in (r, t)]
+        rows.append({"ref": r, "tgt": t, **diagnose_pair(engine, *subs, steps, seed + k)})
+    mean = {f: float(np.nanmean([row[f] for row in rows])) for f in FIELDS}
+    return {"steps": steps, "pairs": len(rows), **mean, "per_pair": rows}
+
+
+def format_rows(named: list[tuple[str, dict]]) -> str:
+    lines = [
+        "| checkpoint | pairs | t=0 error | inverted noise std | pure-ref error | "
+        "jitter | jitter ratio |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, d in named:
+        lines.append(
+            f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | {d['noise_std']:.2f} | "
+            f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..blending import load_checkpoint, make_engine
+    from ..utils.fs import atomic_write_text
+    from .pairs import make_pairs
+
+    parser = argparse.ArgumentParser(prog="python -m nmb_lightning.evaluation.diagnostics")
+    parser.add_argument("checkpoints", nargs="+", type=Path)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--pairs", type=int, default=8, help="in-skeleton pairs (walk→run)")
+    parser.add_argument("--cache-dir", default=None, help="default: the training cache")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=None, help="also write the JSON record")
+    args = parser.parse_args(argv)
+    named = []
+    try:
+        for ckpt in args.checkpoints:
+            model = load_checkpoint(ckpt)
+            cache = model.open_cache(args.cache_dir, required=True)
+            pairs = make_pairs(cache, "in_skel", "walk_run")[: args.pairs]
+            if not pairs:
+                raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
+            named.append((str(ckpt), diagnose(make_engine(model), cache, pairs, args.steps)))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(format_rows(named))
+    if args.out:
+        atomic_write_text(args.out, json.dumps(dict(named), indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

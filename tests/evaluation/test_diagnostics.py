@@ -1,0 +1,33 @@
+"""The jitter diagnostics: the figures on generated motions, and per checkpoint on the zoo."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nmb_lightning.evaluation.diagnostics import FIELDS, jitter, main
+
+
+def test_jitter_is_zero_for_uniform_motion_and_grows_with_noise():
+    t = np.arange(50, dtype=float)[:, None, None]
+    offsets = np.random.default_rng(0).normal(size=(1, 6, 3))
+    steady = offsets + t * np.array([0.1, 0.0, 0.05])  # every joint moves uniformly
+    assert jitter(steady) < 1e-9
+    shaky = steady + np.random.default_rng(1).normal(scale=0.01, size=steady.shape)
+    shakier = steady + np.random.default_rng(1).normal(scale=0.02, size=steady.shape)
+    assert 0 < jitter(shaky) < jitter(shakier)
+    assert np.isclose(jitter(shakier) / jitter(shaky), 2.0, rtol=0.05)
+
+
+def test_diagnostics_cli_per_checkpoint(tiny_run, tmp_path, capsys):
+    out = tmp_path / "diag.json"
+    assert main([str(tiny_run["ckpt"]), "--steps", "2", "--pairs", "2", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "inverted noise std" in table and str(tiny_run["ckpt"]) in table
+    import json
+
+    rec = json.loads(out.read_text())[str(tiny_run["ckpt"])]
+    assert rec["pairs"] == 2
+    for f in FIELDS:
+        assert np.isfinite(rec[f]) and rec[f] >= 0, f
+    assert main([str(tmp_path / "missing.ckpt")]) == 2
+    assert "error:" in capsys.readouterr().err
