@@ -144,7 +144,7 @@ def test_evaluate_cli_bad_configs(tiny_run, tmp_path):
             "groundtruth=false",
             f"hydra.run.dir={tmp_path / 'b'}",
         ),
-        "overlap 500",
+        "shorter than the overlap (500)",  # the clip named, from the blend's own checks
     )
     _one_line_error(
         _run(
