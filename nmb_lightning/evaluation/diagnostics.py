@@ -90,6 +90,13 @@ def diagnose(
     return {"steps": steps, "pairs": len(rows), **mean, "per_pair": rows}
 
 
+def render(record: dict) -> str:
+    """The table of a ``--out`` record (``python -m nmb_lightning.report --diagnostics``),
+    checkpoints named by their run folder's last parts."""
+    named = [("/".join(Path(k).parts[-4:]), v) for k, v in record.items() if not k.startswith("_")]
+    return format_rows(named)
+
+
 def format_rows(named: list[tuple[str, dict]]) -> str:
     lines = [
         "| checkpoint | pairs | t=0 error | inverted noise std | pure-ref error | "
@@ -131,7 +138,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(format_rows(named))
     if args.out:
-        atomic_write_text(args.out, json.dumps(dict(named), indent=1) + "\n")
+        from ..sweeps.jobs import provenance
+
+        record = {
+            "_provenance": provenance("nmb_lightning.evaluation.diagnostics", argv),
+            **dict(named),
+        }
+        atomic_write_text(args.out, json.dumps(record, indent=1) + "\n")
     return 0
 
 

@@ -321,7 +321,25 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="sweep_dir is one evaluation run: write its metrics.md again from its metrics.json",
     )
+    ap.add_argument(
+        "--diagnostics",
+        action="store_true",
+        help="sweep_dir holds a diagnostics.json (evaluation.diagnostics --out): write its "
+        "diagnostics.md",
+    )
     args = ap.parse_args(argv)
+    if args.diagnostics:
+        from ..evaluation.diagnostics import render as render_diagnostics
+        from ..utils.fs import atomic_write_text
+
+        src = Path(args.sweep_dir) / "diagnostics.json"
+        if not src.is_file():
+            print(f"error: {src}: no diagnostics record", file=sys.stderr)
+            return 2
+        md = src.parent / "diagnostics.md"
+        atomic_write_text(md, render_diagnostics(json.loads(src.read_text())) + "\n")
+        print(f"wrote {md}")
+        return 0
     if args.evaluation:
         from ..evaluate import render
         from ..utils.fs import atomic_write_text

@@ -24,3 +24,18 @@ def test_committed_report_rebuilds_from_its_records(runs, tmp_path):
     assert md.read_text() == (REPORTS / f"{name}.md").read_text()
     if (REPORTS / f"{name}.csv").exists():
         assert (tmp_path / f"{name}.csv").read_text() == (REPORTS / f"{name}.csv").read_text()
+
+
+def test_committed_diagnostics_tables_rebuild_from_their_records(tmp_path):
+    """reports/diagnostics/*/diagnostics.md is what its diagnostics.json renders to."""
+    import json
+
+    from nmb_lightning.evaluation.diagnostics import render
+
+    root = Path(__file__).resolve().parents[2] / "reports" / "diagnostics"
+    folders = sorted(p.parent for p in root.glob("*/diagnostics.json"))
+    assert folders, "no committed diagnostics record"
+    for f in folders:
+        record = json.loads((f / "diagnostics.json").read_text())
+        assert "git" in record["_provenance"] and "command" in record["_provenance"]
+        assert (f / "diagnostics.md").read_text() == render(record) + "\n", f
