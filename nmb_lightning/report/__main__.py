@@ -299,6 +299,20 @@ def build(
     return md_path
 
 
+def _rewrite(folder: Path, stem: str, what: str, render) -> int:
+    """``<stem>.md`` of ``folder`` again from its ``<stem>.json`` record."""
+    from ..utils.fs import atomic_write_text
+
+    src = folder / f"{stem}.json"
+    if not src.is_file():
+        print(f"error: {src}: no {what} record", file=sys.stderr)
+        return 2
+    md = src.with_suffix(".md")
+    atomic_write_text(md, render(json.loads(src.read_text())) + "\n")
+    print(f"wrote {md}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m nmb_lightning.report",
@@ -330,28 +344,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.diagnostics:
         from ..evaluation.diagnostics import render as render_diagnostics
-        from ..utils.fs import atomic_write_text
 
-        src = Path(args.sweep_dir) / "diagnostics.json"
-        if not src.is_file():
-            print(f"error: {src}: no diagnostics record", file=sys.stderr)
-            return 2
-        md = src.parent / "diagnostics.md"
-        atomic_write_text(md, render_diagnostics(json.loads(src.read_text())) + "\n")
-        print(f"wrote {md}")
-        return 0
+        return _rewrite(Path(args.sweep_dir), "diagnostics", "diagnostics", render_diagnostics)
     if args.evaluation:
         from ..evaluate import render
-        from ..utils.fs import atomic_write_text
 
-        src = Path(args.sweep_dir) / "metrics.json"
-        if not src.is_file():
-            print(f"error: {src}: no evaluation record", file=sys.stderr)
-            return 2
-        md = src.parent / "metrics.md"
-        atomic_write_text(md, render(json.loads(src.read_text())) + "\n")
-        print(f"wrote {md}")
-        return 0
+        return _rewrite(Path(args.sweep_dir), "metrics", "evaluation", render)
     try:
         md = build(
             args.sweep_dir,
