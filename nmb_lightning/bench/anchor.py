@@ -24,27 +24,21 @@ CALL = (48, 112)  # joints, frames of the denoising call
 STEP = (48, 40, 10)  # joints, frames, batch of the training step
 
 
-def _inputs(n_joints: int, n_frames: int, batch: int, pad_to: int | None):
-    from .network import _batch
-
-    return _batch(n_joints, n_frames, batch, pad_to=pad_to)
-
-
 def _ours(kind: str, what: str, pad_to: int | None, repeats: int, out) -> None:
     import torch
 
     from ..model import build_model
-    from .network import _call_seconds, _threads, _train_step_seconds
+    from .network import _batch, _call_seconds, _threads, _train_step_seconds
 
     _threads()
     torch.manual_seed(0)
     if what == "call":
         net = build_model(384, kind=kind).eval()
-        times, _ = _call_seconds(net, _inputs(*CALL, 1, pad_to), repeats)
+        times, _ = _call_seconds(net, _batch(*CALL, 1, pad_to), repeats)
     else:
         net = build_model(384, kind=kind)
         j, f, b = STEP
-        times = _train_step_seconds(net, _inputs(j, f, b, pad_to), repeats)
+        times = _train_step_seconds(net, _batch(j, f, b, pad_to), repeats)
     out.put(times)
 
 
@@ -70,7 +64,7 @@ def _reference_inputs(batch):
 def _reference(anytop_dir: str, what: str, pad_to: int | None, repeats: int, out) -> None:
     import torch
 
-    from .network import _threads
+    from .network import _batch, _threads
 
     _threads()
     sys.path.insert(0, anytop_dir)
@@ -79,7 +73,7 @@ def _reference(anytop_dir: str, what: str, pad_to: int | None, repeats: int, out
     torch.manual_seed(0)
     net = AnyTop(JMAX, 13, latent_dim=128, ff_size=1024, num_layers=4, num_heads=4, t5_out_dim=384)
     if what == "call":
-        x, y = _reference_inputs(_inputs(*CALL, 1, pad_to))
+        x, y = _reference_inputs(_batch(*CALL, 1, pad_to))
         t = torch.zeros(len(x), dtype=torch.long)
         net.eval()
         times = []
@@ -90,7 +84,7 @@ def _reference(anytop_dir: str, what: str, pad_to: int | None, repeats: int, out
                 if k:
                     times.append(time.perf_counter() - t0)
     else:
-        x, y = _reference_inputs(_inputs(*STEP[:2], STEP[2], pad_to))
+        x, y = _reference_inputs(_batch(*STEP[:2], STEP[2], pad_to))
         t = torch.randint(0, 100, (len(x),))
         opt = torch.optim.AdamW(net.parameters(), lr=1e-4)
         net.train()

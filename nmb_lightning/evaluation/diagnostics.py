@@ -64,13 +64,13 @@ def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, s
     rr = out[:s] - out[:s, :1] * np.array([1.0, 0.0, 1.0])
     rr_ref = ref_pos[:s] - ref_pos[:s, :1] * np.array([1.0, 0.0, 1.0])
     real = np.mean([jitter(positions_from_features(x.features)) for x in (ref, tgt)])
-    window = out[max(s - 1, 0) : e + 1]
+    shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
     return {
         "t0_error": t0_error(engine, [ref, tgt]),
         "noise_std": float(np.std(np.concatenate([v.ravel() for v in res.inverted.values()]))),
         "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
-        "jitter": jitter(window),
-        "jitter_ratio": jitter(window) / real if real > 0 else float("nan"),
+        "jitter": shake,
+        "jitter_ratio": shake / real if real > 0 else float("nan"),
     }
 
 

@@ -295,17 +295,14 @@ def evaluate_pairs(
     skipped: list[dict] = []
     batched = method in MODEL_METHODS
     made: dict[int, BlendResult] = {}
+    loaded: dict[int, tuple[Subject, Subject]] = {}  # a batch's subjects, read once
     for k, (r, t) in enumerate(pairs):
-        ref, tgt = ev.subject(r), ev.subject(t)
         if batched and k not in made:  # the next batch of pairs through the model at once
             chunk = _batch_of(pairs, k, ev.cfg.batch_size)
-            subjects = [(ev.subject(pairs[i][0]), ev.subject(pairs[i][1])) for i in chunk]
-            outs = ev.blends(
-                setting,
-                method,
-                [(a, b, ev.cfg.seed + i) for (a, b), i in zip(subjects, chunk, strict=True)],
-            )
-            made.update(zip(chunk, outs, strict=True))
+            loaded = {i: (ev.subject(pairs[i][0]), ev.subject(pairs[i][1])) for i in chunk}
+            jobs = [(*loaded[i], ev.cfg.seed + i) for i in chunk]
+            made.update(zip(chunk, ev.blends(setting, method, jobs), strict=True))
+        ref, tgt = loaded.pop(k) if k in loaded else (ev.subject(r), ev.subject(t))
         try:
             rec = ev.run(setting, method, ref, tgt, seed=ev.cfg.seed + k, result=made.pop(k, None))
         except CorrespondenceError as exc:  # M2M: a pair it cannot serve, listed, not guessed
