@@ -209,12 +209,19 @@ def format_probes(p: dict) -> str:
 
 
 def flat_metrics(record: dict) -> dict[str, float]:
-    """``eval/<setting>/<method>/<metric>`` -> mean: what sweeps optimise and report."""
-    return {
+    """``eval/<setting>/<method>/<metric>`` -> mean: what sweeps optimise and report; on the zoo
+    also ``eval/groundtruth/<blend|retarget>/rr`` (root-relative joint error against the exact
+    references, in the record's reconstruction mode)."""
+    flat = {
         f"eval/{r['setting']}/{r['method']}/{name}": m["mean"]
         for r in record["results"]
         for name, m in r["metrics"].items()
     }
+    mode = record.get("config", {}).get("reconstruction", "hybrid")
+    for kind, modes in record.get("groundtruth", {}).get("summary", {}).items():
+        if mode in modes:
+            flat[f"eval/groundtruth/{kind}/rr"] = modes[mode]["rr"]
+    return flat
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")

@@ -24,11 +24,15 @@ optimizer:
   _partial_: true
   lr: 1.0e-4
   weight_decay: 0.0
-scheduler:
-  _target_: torch.optim.lr_scheduler.StepLR
+scheduler:                 # nmb_lightning/lit/schedules.py: kind step (released code) | cosine
+  _target_: nmb_lightning.lit.schedules.lr_schedule
   _partial_: true
-  step_size: 10000
+  kind: step
+  step_size: 10000         # step: x gamma every step_size steps
   gamma: 0.99
+  warmup_steps: 0          # cosine: linear warm-up, then a half cosine to min_lr_ratio x lr
+  total_steps: ${trainer.max_steps}
+  min_lr_ratio: 0.0
 diffusion_steps: 100
 lambda_rot: 1.0
 nan_policy: skip           # skip | stop

@@ -12,6 +12,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
+from ..utils.fs import file_lock
 from .cache import MotionCache, open_cache
 from .collate import collate_motion
 from .dataset import ClipRef, MotionDataset
@@ -100,20 +101,23 @@ class MotionDataModule(L.LightningDataModule):
         if h.raw_dir is None:
             return
         raw = Path(str(h.raw_dir)).expanduser()
-        if h.raw_dir == "zoo":
-            from ..zoo import ensure_zoo
+        # One job at a time generates or rebuilds (parallel sweep jobs share the data folder);
+        # the others wait and then find it up to date.
+        with file_lock(Path(self.data_dir) / ".prepare.lock"):
+            if h.raw_dir == "zoo":
+                from ..zoo import ensure_zoo
 
-            raw = ensure_zoo(self.data_dir, h.zoo_seed)
-        # A cache in the default location is ours to manage: one made by other settings or
-        # another cache version is rebuilt. A cache the user named is never overwritten.
-        preprocess(
-            raw,
-            self.cache_dir,
-            workers=h.preprocess_workers,
-            embedder=h.embedder,
-            progress=False,
-            overwrite=h.cache_dir is None,
-        )
+                raw = ensure_zoo(self.data_dir, h.zoo_seed)
+            # A cache in the default location is ours to manage: one made by other settings or
+            # another cache version is rebuilt. A cache the user named is never overwritten.
+            preprocess(
+                raw,
+                self.cache_dir,
+                workers=h.preprocess_workers,
+                embedder=h.embedder,
+                progress=False,
+                overwrite=h.cache_dir is None,
+            )
 
     def setup(self, stage: str | None = None) -> None:
         if self.cache is not None:

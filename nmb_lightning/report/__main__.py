@@ -341,7 +341,16 @@ def main(argv: list[str] | None = None) -> int:
         help="sweep_dir holds a diagnostics.json (evaluation.diagnostics --out): write its "
         "diagnostics.md",
     )
+    ap.add_argument(
+        "--curve",
+        action="store_true",
+        help="sweep_dir holds a curve.json (evaluation.curve): write its curve.md",
+    )
     args = ap.parse_args(argv)
+    if args.curve:
+        from ..evaluation.curve import render as render_curve
+
+        return _rewrite(Path(args.sweep_dir), "curve", "learning-curve", render_curve)
     if args.diagnostics:
         from ..evaluation.diagnostics import render as render_diagnostics
 

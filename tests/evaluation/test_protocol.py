@@ -110,6 +110,14 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert n_samples["ours_ddpm"] == 4  # 2 pairs x 2 repetitions, each scored
     assert (out / "pairs" / "in_skel" / "ref.txt").exists()
     assert "| in_skel | ours_ddim | 2 |" in res.stdout
+    # the zoo's ground-truth errors reach the flat metrics a study can optimise
+    from nmb_lightning.evaluate import flat_metrics
+
+    flat = flat_metrics(rec)
+    summary = rec["groundtruth"]["summary"]
+    assert set(summary) and {f"eval/groundtruth/{k}/rr" for k in summary} <= set(flat)
+    for kind in summary:
+        assert flat[f"eval/groundtruth/{kind}/rr"] == summary[kind]["hybrid"]["rr"] > 0
     bad = subprocess.run(
         [
             sys.executable,

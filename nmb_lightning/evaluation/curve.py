@@ -1,0 +1,291 @@
+"""A run's learning curve in blend terms: the metrics and jitter diagnostics per checkpoint.
+
+``python -m nmb_lightning.evaluation.curve RUN_DIR [--steps 20] [--out DIR]``
+
+For every step checkpoint of ``RUN_DIR/checkpoints`` (``step*.ckpt``): the in-skeleton walk→run
+protocol (ours with DDIM inversion, the NLA crossfade and the ground-truth windows as reference
+rows, the zoo's ground-truth blend/retarget errors), FID in one fixed encoder (the run's last
+checkpoint unless ``--fid-ckpt``, so the rows are comparable), and the jitter diagnostics of
+:mod:`.diagnostics`. Each checkpoint's evaluation is a normal evaluation folder under
+``OUT/step_NNNNNNN`` (skipped when already there: an interrupted curve resumes); ``OUT/curve.json``
+is the record, ``curve.md`` its table (``python -m nmb_lightning.report OUT --curve`` writes it
+again) and ``curve.png`` the plot, with the run's validation loss beside.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+#: (key, header, format) of each column of the table, in order
+COLUMNS = (
+    ("step", "step", "{:d}"),
+    ("fraction", "of run", "{:.0%}"),
+    ("val_loss", "val/loss", "{:.3f}"),
+    ("fid", "FID ↓", "{:.2f}"),
+    ("proximity", "Proximity ↓", "{:.3f}"),
+    ("jerk_ratio", "Jerk ratio (mean)", "{:.1f}"),
+    ("jerk_median", "Jerk ratio (median)", "{:.1f}"),
+    ("gt_blend", "GT blend error ↓", "{:.3f}"),
+    ("gt_retarget", "GT retarget error ↓", "{:.3f}"),
+    ("t0_error", "t=0 error", "{:.3f}"),
+    ("noise_std", "inverted noise std", "{:.1f}"),
+    ("pure_ref_error", "pure-ref error", "{:.3f}"),
+    ("jitter_ratio", "jitter ratio", "{:.1f}"),
+)
+
+
+def step_checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
+    """(step, path) of the run's ``step*.ckpt``, in step order."""
+    found = []
+    for p in sorted((Path(run_dir) / "checkpoints").glob("step*.ckpt")):
+        digits = p.stem.removeprefix("step")
+        if digits.isdigit():
+            found.append((int(digits), p))
+    return sorted(found)
+
+
+def val_losses(run_dir: Path) -> dict[int, float]:
+    """step -> val/loss of the run's CSV log (empty when there is none)."""
+    path = Path(run_dir) / "csv" / "metrics.csv"
+    if not path.exists():
+        return {}
+    out = {}
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            if row.get("val/loss"):
+                out[int(row["step"])] = float(row["val/loss"])
+    return out
+
+
+def _nearest(values: dict[int, float], step: int) -> float:
+    if not values:
+        return float("nan")
+    return values[min(values, key=lambda s: (abs(s - step), s))]
+
+
+def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: list[str]) -> dict:
+    """The in-skeleton walk→run protocol of ``ckpt`` into ``out`` (kept if already there)."""
+    record = out / "metrics.json"
+    if not record.exists():
+        cmd = [
+            sys.executable,
+            "-m",
+            "nmb_lightning.evaluate",
+            f"ckpt_path={ckpt}",
+            f"fid_ckpt={fid_ckpt}",
+            "settings=[in_skel]",
+            "methods=[ours_ddim,nla_euler,gt]",
+            f"steps={steps}",
+            "pairs.category=walk_run",
+            "probes=false",
+            f"hydra.run.dir={out}",
+            *extra,
+        ]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0 or not record.exists():
+            tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
+            raise RuntimeError(f"{ckpt}: evaluation failed: {tail[0]}")
+    return json.loads(record.read_text())
+
+
+def summarise(record: dict) -> dict[str, dict]:
+    """method -> the curve's figures of one evaluation record."""
+    from ..evaluate import flat_metrics
+
+    flat = flat_metrics(record)
+    out = {}
+    for r in record["results"]:
+        m = r["metrics"]
+        out[r["method"]] = {
+            "pairs": r["pairs"],
+            "fid": m["fid"]["mean"],
+            "proximity": m["proximity"]["mean"],
+            "jerk_ratio": m["jerk_ratio"]["mean"],
+            "jerk_median": m["jerk_ratio"]["median"],
+        }
+    out["ours_ddim"]["gt_blend"] = flat.get("eval/groundtruth/blend/rr", float("nan"))
+    out["ours_ddim"]["gt_retarget"] = flat.get("eval/groundtruth/retarget/rr", float("nan"))
+    return out
+
+
+def curve(
+    run_dir: Path,
+    out: Path,
+    steps: int = 20,
+    diag_pairs: int = 8,
+    fid_ckpt: Path | None = None,
+    extra: list[str] | None = None,
+) -> dict:
+    """The record: one row per step checkpoint, plus the reference rows of the last one."""
+    from ..blending import load_checkpoint, make_engine
+    from .diagnostics import diagnose
+    from .pairs import make_pairs
+
+    ckpts = step_checkpoints(run_dir)
+    if not ckpts:
+        raise FileNotFoundError(f"{run_dir}: no step*.ckpt under checkpoints/")
+    fid_ckpt = Path(fid_ckpt) if fid_ckpt else ckpts[-1][1]
+    losses = val_losses(run_dir)
+    max_steps = _max_steps(run_dir) or ckpts[-1][0]
+    rows, refs = [], {}
+    for step, ckpt in ckpts:
+        summary = summarise(
+            run_evaluation(ckpt, out / f"step_{step:07d}", steps, fid_ckpt, extra or [])
+        )
+        model = load_checkpoint(ckpt)
+        cache = model.open_cache(None, required=True)
+        pairs = make_pairs(cache, "in_skel", "walk_run")[:diag_pairs]
+        diag = diagnose(make_engine(model), cache, pairs, steps)
+        rows.append(
+            {
+                "step": step,
+                "fraction": step / max_steps,
+                "val_loss": _nearest(losses, step),
+                "checkpoint": str(ckpt),
+                **summary["ours_ddim"],
+                **{k: diag[k] for k in ("t0_error", "noise_std", "pure_ref_error", "jitter_ratio")},
+                "diagnostic_pairs": diag["pairs"],
+            }
+        )
+        refs = {m: v for m, v in summary.items() if m != "ours_ddim"}
+        print(format_row(rows[-1]), flush=True)
+    return {
+        "run": str(run_dir),
+        "steps": steps,
+        "fid_checkpoint": str(fid_ckpt),
+        "rows": rows,
+        "references": refs,
+    }
+
+
+def _max_steps(run_dir: Path) -> int | None:
+    cfg = Path(run_dir) / "config.yaml"
+    if not cfg.exists():
+        return None
+    from omegaconf import OmegaConf
+
+    value = OmegaConf.select(OmegaConf.load(cfg), "trainer.max_steps")
+    return int(value) if isinstance(value, int) and value > 0 else None
+
+
+def _cell(fmt: str, value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return fmt.format(value)
+
+
+def format_row(row: dict) -> str:
+    return "| " + " | ".join(_cell(f, row.get(k)) for k, _, f in COLUMNS) + " |"
+
+
+def render(record: dict) -> str:
+    """The curve's markdown table, then the reference rows (no model: NLA, ground truth)."""
+    lines = [
+        "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+        "|" + "---|" * len(COLUMNS),
+        *(format_row(r) for r in record["rows"]),
+        "",
+        "| reference (last checkpoint's evaluation) | FID ↓ | Proximity ↓ | Jerk ratio (mean) | "
+        "Jerk ratio (median) |",
+        "|---|---|---|---|---|",
+    ]
+    for method, m in record["references"].items():
+        lines.append(
+            f"| {method} | {m['fid']:.2f} | {m['proximity']:.3f} | {m['jerk_ratio']:.1f} | "
+            f"{m['jerk_median']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def plot(record: dict, path: Path, run_dir: Path | None = None) -> Path:
+    """val/loss (when the run's log is there) and the blend figures against the step."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = record["rows"]
+    steps = np.array([r["step"] for r in rows])
+    panels = [
+        ("val/loss", None),
+        ("Jerk ratio (mean, median)", ("jerk_ratio", "jerk_median")),
+        ("FID (fixed encoder)", ("fid",)),
+        ("GT joint error", ("gt_blend", "gt_retarget")),
+        ("inverted noise std", ("noise_std",)),
+    ]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2))
+    losses = val_losses(run_dir) if run_dir else {}
+    for ax, (title, keys) in zip(axes, panels, strict=True):
+        if keys is None:
+            if losses:
+                s = sorted(losses)
+                ax.plot(s, [losses[k] for k in s], lw=1.2)
+            else:
+                ax.plot(steps, [r["val_loss"] for r in rows], "o-")
+        else:
+            for k in keys:
+                ax.plot(steps, [r[k] for r in rows], "o-", label=k)
+            refs = record["references"]
+            if keys[0] in ("jerk_ratio", "fid") and "gt" in refs:
+                ax.axhline(refs["gt"][keys[0]], color="k", ls=":", lw=1, label="GT windows")
+            if keys[0] in ("jerk_ratio", "fid") and "nla_euler" in refs:
+                ax.axhline(refs["nla_euler"][keys[0]], color="g", ls="--", lw=1, label="NLA")
+            if keys[0] == "noise_std":
+                ax.axhline(1.0, color="k", ls=":", lw=1, label="exact model")
+            ax.legend(fontsize=7)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("step")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write(record: dict, out: Path, run_dir: Path | None = None) -> None:
+    from ..utils.fs import atomic_write_text
+
+    atomic_write_text(out / "curve.json", json.dumps(record, indent=1) + "\n")
+    atomic_write_text(out / "curve.md", render(record) + "\n")
+    plot(record, out / "curve.png", run_dir)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..sweeps.jobs import provenance
+
+    ap = argparse.ArgumentParser(
+        prog="python -m nmb_lightning.evaluation.curve", description=__doc__
+    )
+    ap.add_argument("run_dir", type=Path, help="a training run folder (with checkpoints/)")
+    ap.add_argument("--steps", type=int, default=20, help="DDIM steps (default 20)")
+    ap.add_argument("--diag-pairs", type=int, default=8, help="pairs for the diagnostics")
+    ap.add_argument("--fid-ckpt", type=Path, default=None, help="FID encoder (default: last)")
+    ap.add_argument("--out", type=Path, default=None, help="default: RUN_DIR/curve")
+    ap.add_argument("overrides", nargs="*", help="extra evaluate overrides, e.g. threads=1")
+    args = ap.parse_intermixed_args(argv)
+    out = args.out or args.run_dir / "curve"
+    try:
+        record = curve(
+            args.run_dir, out, args.steps, args.diag_pairs, args.fid_ckpt, args.overrides
+        )
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    record["_provenance"] = provenance("nmb_lightning.evaluation.curve", argv)
+    write(record, out, args.run_dir)
+    print(render(record))
+    print(f"wrote {out / 'curve.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""The learning curve of a run: per-checkpoint blend metrics, a record that rebuilds its table."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+from tests.conftest import REPO
+
+
+def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
+    run = tiny_run["ckpt"].parent.parent
+    out = tmp_path / "curve"
+    cmd = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.evaluation.curve",
+        str(run),
+        "--steps",
+        "2",
+        "--diag-pairs",
+        "1",
+        "--out",
+        str(out),
+        "pairs.limit=2",
+        "repetitions=1",
+    ]
+    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    rec = json.loads((out / "curve.json").read_text())
+    (row,) = rec["rows"]  # the tiny run keeps one step checkpoint (step 20)
+    assert row["step"] == 20 and row["fraction"] == 1.0
+    for key in ("fid", "jerk_ratio", "proximity", "gt_retarget", "t0_error", "noise_std"):
+        assert math.isfinite(row[key]) and row[key] >= 0, key
+    assert {"nla_euler", "gt"} <= set(rec["references"])
+    assert rec["references"]["gt"]["proximity"] < 1e-9
+    assert (out / "curve.png").stat().st_size > 0
+    table = (out / "curve.md").read_text()
+    assert table.startswith("| step | of run |") and "| 20 | 100% |" in table
+    # the committed-record path: the table again from the record, byte for byte
+    (out / "curve.md").unlink()
+    res = subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.report", str(out), "--curve"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    assert (out / "curve.md").read_text() == table
+    # resumable: a second call reuses the evaluation folder (no new evaluation)
+    before = (out / "step_0000020" / "metrics.json").stat().st_mtime_ns
+    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert (
+        res.returncode == 0 and (out / "step_0000020" / "metrics.json").stat().st_mtime_ns == before
+    )
+
+
+def test_curve_of_a_folder_without_checkpoints_is_one_line(tmp_path):
+    res = subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.evaluation.curve", str(tmp_path)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert (
+        res.returncode == 2
+        and res.stderr.strip() == f"error: {tmp_path}: no step*.ckpt under checkpoints/"
+    )
