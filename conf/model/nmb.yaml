@@ -35,5 +35,7 @@ scheduler:                 # nmb_lightning/lit/schedules.py: kind step (released
   min_lr_ratio: 0.0
 diffusion_steps: 100
 lambda_rot: 1.0
+low_t_fraction: 0.0        # share of training timesteps drawn from the first low_t_steps (0: paper)
+low_t_steps: 10
 nan_policy: skip           # skip | stop
 compile: false

@@ -123,6 +123,7 @@ def curve(
     diag_pairs: int = 8,
     fid_ckpt: Path | None = None,
     extra: list[str] | None = None,
+    fractions: list[float] | None = None,
 ) -> dict:
     """The record: one row per step checkpoint, plus the reference rows of the last one."""
     from ..blending import load_checkpoint, make_engine
@@ -135,6 +136,9 @@ def curve(
     fid_ckpt = Path(fid_ckpt) if fid_ckpt else ckpts[-1][1]
     losses = val_losses(run_dir)
     max_steps = _max_steps(run_dir) or ckpts[-1][0]
+    if fractions:  # the checkpoint nearest each fraction of the run
+        wanted = {min(ckpts, key=lambda c: abs(c[0] - f * max_steps))[0] for f in fractions}
+        ckpts = [c for c in ckpts if c[0] in wanted]
     rows, refs = [], {}
     for step, ckpt in ckpts:
         summary = summarise(
@@ -270,12 +274,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--diag-pairs", type=int, default=8, help="pairs for the diagnostics")
     ap.add_argument("--fid-ckpt", type=Path, default=None, help="FID encoder (default: last)")
     ap.add_argument("--out", type=Path, default=None, help="default: RUN_DIR/curve")
+    ap.add_argument(
+        "--fractions",
+        default=None,
+        help="only the checkpoints nearest these fractions of the run, e.g. 0.1,0.25,0.5,1",
+    )
     ap.add_argument("overrides", nargs="*", help="extra evaluate overrides, e.g. threads=1")
     args = ap.parse_intermixed_args(argv)
     out = args.out or args.run_dir / "curve"
     try:
+        fractions = [float(f) for f in args.fractions.split(",")] if args.fractions else None
         record = curve(
-            args.run_dir, out, args.steps, args.diag_pairs, args.fid_ckpt, args.overrides
+            args.run_dir, out, args.steps, args.diag_pairs, args.fid_ckpt, args.overrides, fractions
         )
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)

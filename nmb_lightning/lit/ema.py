@@ -18,6 +18,10 @@ from lightning.pytorch.callbacks import EMAWeightAveraging
 def _warmup_ema(
     averaged: torch.Tensor, current: torch.Tensor, num_averaged: torch.Tensor, decay: float
 ) -> torch.Tensor:
+    if not averaged.is_floating_point():
+        # integer buffers (the embedders' feature-slot indices) are constants: an average cast
+        # back to int can truncate 7 to 6 (float rounding) and scramble the features
+        return current
     n = float(num_averaged)
     d = min(decay, (1.0 + n) / (10.0 + n))
     return averaged * d + current * (1.0 - d)

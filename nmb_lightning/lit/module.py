@@ -55,10 +55,17 @@ class NMBLitModule(L.LightningModule):
         lambda_rot: float = 1.0,
         nan_policy: str = "skip",
         compile: bool = False,
+        low_t_fraction: float = 0.0,
+        low_t_steps: int = 10,
     ):
         super().__init__()
         if nan_policy not in ("skip", "stop"):
             raise ValueError(f"nan_policy must be 'skip' or 'stop', got {nan_policy!r}")
+        if not 0.0 <= low_t_fraction <= 1.0 or not 1 <= low_t_steps <= diffusion_steps:
+            raise ValueError(
+                f"low_t_fraction must be in [0, 1] and low_t_steps in [1, {diffusion_steps}], "
+                f"got {low_t_fraction} and {low_t_steps}"
+            )
         # The optimiser/scheduler factories stay out of the checkpoint's hyperparameters: they
         # are not plain data, and checkpoints must load with torch.load(weights_only=True).
         self.save_hyperparameters(ignore=["net", "optimizer", "scheduler"], logger=False)
@@ -70,13 +77,25 @@ class NMBLitModule(L.LightningModule):
         # checkpoint under "nmb" as plain data.
         self.inference_config: InferenceConfig | None = None
 
+    def _timesteps(self, n: int, dev, generator: torch.Generator | None, train: bool):
+        """Uniform over [0, T) (the paper); in training, ``low_t_fraction`` of the batch instead
+        uniform over the first ``low_t_steps``: the near-identity denoising that DDIM inversion
+        divides by sqrt(1 - abar_0) at its first step (reports/recipe_zoo.md)."""
+        t = torch.randint(0, self.noise_schedule.num_steps, (n,), device=dev, generator=generator)
+        frac = self.hparams.get("low_t_fraction", 0.0)
+        if train and frac > 0:
+            low = torch.randint(0, self.hparams.low_t_steps, (n,), device=dev, generator=generator)
+            pick = torch.rand(n, device=dev, generator=generator) < frac
+            t = torch.where(pick, low, t)
+        return t
+
     def _loss(
-        self, batch: MotionBatch, generator: torch.Generator | None = None
+        self, batch: MotionBatch, generator: torch.Generator | None = None, train: bool = True
     ) -> dict[str, torch.Tensor]:
         x0 = batch.motion
         n = len(batch)
         dev = x0.device
-        t = torch.randint(0, self.noise_schedule.num_steps, (n,), device=dev, generator=generator)
+        t = self._timesteps(n, dev, generator, train)
         noise = torch.randn(x0.shape, device=dev, generator=generator, dtype=x0.dtype)
         x_t = self.noise_schedule.q_sample(x0, t, noise)
         cond = batch.condition()
@@ -102,7 +121,7 @@ class NMBLitModule(L.LightningModule):
     def validation_step(self, batch: MotionBatch, batch_idx: int) -> None:
         # Same noise and timesteps at every validation, so the curve measures the model only.
         g = torch.Generator(device=batch.motion.device).manual_seed(1000 + batch_idx)
-        losses = self._loss(batch, g)
+        losses = self._loss(batch, g, train=False)  # uniform t: comparable across recipes
         for k, v in losses.items():
             self.log(f"val/{k}", v, prog_bar=k == "loss", batch_size=len(batch), sync_dist=True)
 

@@ -30,6 +30,10 @@ class SweepConfigError(ValueError):
     """A search space or study option that cannot work."""
 
 
+class StudyFailing(RuntimeError):
+    """Trial after trial fails: the study stops instead of asking new ones forever."""
+
+
 def _distribution(name: str, value: Any):
     """An optuna distribution from a Hydra sweep override (``choice``, ``range``, ``interval``,
     ``tag(log, interval(...))``, ``tag(int, interval(...))``) or a plain list of choices."""
@@ -121,6 +125,7 @@ class StudyDriver:
         params: Any,
         enqueue: Sequence[Mapping] | None,
         prune_on: str,
+        max_failures: int = 4,
     ) -> None:
         if direction not in ("minimize", "maximize"):
             raise SweepConfigError(f"direction {direction!r}: choose minimize or maximize")
@@ -132,6 +137,7 @@ class StudyDriver:
         self.sampler_cfg, self.pruner_cfg = sampler, pruner
         self.params = params
         self.enqueue = [dict(e) for e in (enqueue or [])]
+        self.max_failures = int(max_failures)  # consecutive failed trials that stop the study
 
     def open_study(self):
         import optuna
@@ -195,6 +201,7 @@ class StudyDriver:
         job_idx = 1 + max(
             (int(p.name) for p in Path(sweep_dir).iterdir() if p.name.isdigit()), default=-1
         )
+        in_a_row = 0
         while True:
             write_results(study, Path(sweep_dir), self)  # progress on disk after every batch
             finished = len(study.get_trials(deepcopy=False, states=counted))
@@ -213,6 +220,11 @@ class StudyDriver:
             for trial, ret in zip(trials, returns, strict=True):
                 value = ret.return_value if ret.status == JobStatus.COMPLETED else None
                 trial.set_user_attr("job_dir", _job_dir(ret))
+                failed = not isinstance(value, Mapping) or (
+                    not value.get("pruned")
+                    and not math.isfinite(value.get(self.objective, math.nan))
+                )
+                in_a_row = in_a_row + 1 if failed else 0
                 if not isinstance(value, Mapping):
                     study.tell(trial, state=TrialState.FAIL)
                 elif value.get("pruned"):
@@ -225,6 +237,13 @@ class StudyDriver:
                     )
                 else:
                     study.tell(trial, float(value[self.objective]))
+            if self.max_failures and in_a_row >= self.max_failures:
+                write_results(study, Path(sweep_dir), self)
+                raise StudyFailing(
+                    f"{sweep_dir}: {in_a_row} trials in a row failed (last: job "
+                    f"{_job_dir(returns[-1]) or '?'}); fix the cause, then run the same command "
+                    "to continue the study (hydra.sweeper.max_failures=0: never stop)"
+                )
         return study
 
 

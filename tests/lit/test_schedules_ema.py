@@ -64,3 +64,12 @@ def test_a_short_warmup_ema_run_forgets_its_initial_weights():
         fixed = fixed * 0.999 + 0.001
     assert 1 - float(fixed) == pytest.approx(0.999**1000, rel=1e-3)
     assert 1 - float(avg) < 0.05
+
+
+def test_integer_buffers_are_never_averaged():
+    """Averaging int64 slot indices and casting back can truncate (x*d + x*(1-d) < x); the
+    in-run validation of an EMA run then saw scrambled features (val/loss 3.4 against 1.2)."""
+    slots = torch.arange(13)
+    for n in range(2000):
+        out = _warmup_ema(slots, slots.clone(), torch.tensor(n), decay=0.9999)
+        assert out.dtype == torch.int64 and torch.equal(out, slots)

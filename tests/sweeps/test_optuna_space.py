@@ -79,3 +79,48 @@ def test_a_resumed_study_does_not_replay_the_first_runs_random_draws(tmp_path):
     resumed = driver().open_study()
     t1 = resumed.ask(space)
     assert t1.params["x"] != t0.params["x"]
+
+
+def test_a_study_whose_trials_keep_failing_stops(tmp_path):
+    """A cause that fails every job (e.g. a bad override) ends the study after max_failures
+    failures in a row, instead of asking new trials forever; completed ones reset the count."""
+    from types import SimpleNamespace
+
+    from hydra.core.utils import JobStatus
+    from optuna.trial import TrialState
+
+    from nmb_lightning.sweeps.optuna import StudyFailing
+
+    calls = []
+
+    def launch(overrides, first):
+        calls.append(len(overrides))
+        ok = len(calls) == 1  # the first batch completes, every later one fails
+        return [
+            SimpleNamespace(
+                status=JobStatus.COMPLETED if ok else JobStatus.FAILED,
+                return_value={"v": 1.0} if ok else None,
+            )
+            for _ in overrides
+        ]
+
+    driver = StudyDriver(
+        "s",
+        f"sqlite:///{tmp_path / 'db.sqlite'}",
+        "minimize",
+        "v",
+        20,
+        2,
+        None,
+        None,
+        {"x": "interval(0.0, 1.0)"},
+        None,
+        "v",
+        max_failures=3,
+    )
+    with pytest.raises(StudyFailing, match="4 trials in a row failed"):
+        driver.run([], launch, tmp_path)
+    study = driver.open_study()
+    states = [t.state for t in study.trials]
+    assert states.count(TrialState.COMPLETE) == 2 and states.count(TrialState.FAIL) == 4
+    assert calls == [2, 2, 2] and (tmp_path / "history.csv").exists()

@@ -19,3 +19,4 @@ pruner:
   n_warmup_steps: 0
 params: {}                 # name: hydra sweep syntax, e.g. tag(log, interval(1e-5, 1e-3))
 enqueue: []                # parameter sets to try first (known good settings)
+max_failures: 4            # this many failed trials in a row stop the study (0: never)

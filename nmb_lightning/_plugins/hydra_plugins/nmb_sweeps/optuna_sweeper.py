@@ -31,6 +31,7 @@ class OptunaSweeper(Sweeper):
         params: Any = None,
         enqueue: Any = None,
         prune_on: str = "val/loss",
+        max_failures: int = 4,
     ) -> None:
         from nmb_lightning.sweeps.optuna import StudyDriver
 
@@ -46,6 +47,7 @@ class OptunaSweeper(Sweeper):
             params,
             enqueue,
             prune_on,
+            max_failures,
         )
         self.config: DictConfig | None = None
         self.launcher = None
