@@ -36,6 +36,7 @@ COLUMNS = (
     ("gt_blend", "GT blend error ↓", "{:.3f}"),
     ("gt_retarget", "GT retarget error ↓", "{:.3f}"),
     ("t0_error", "t=0 error", "{:.3f}"),
+    ("t0_error_zero_input", "t=0 error, input zeroed", "{:.3f}"),
     ("noise_std", "inverted noise std", "{:.1f}"),
     ("pure_ref_error", "pure-ref error", "{:.3f}"),
     ("jitter_ratio", "jitter ratio", "{:.1f}"),
@@ -155,7 +156,16 @@ def curve(
                 "val_loss": _nearest(losses, step),
                 "checkpoint": str(ckpt),
                 **summary["ours_ddim"],
-                **{k: diag[k] for k in ("t0_error", "noise_std", "pure_ref_error", "jitter_ratio")},
+                **{
+                    k: diag[k]
+                    for k in (
+                        "t0_error",
+                        "t0_error_zero_input",
+                        "noise_std",
+                        "pure_ref_error",
+                        "jitter_ratio",
+                    )
+                },
                 "diagnostic_pairs": diag["pairs"],
             }
         )

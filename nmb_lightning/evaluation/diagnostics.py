@@ -5,6 +5,9 @@ For in-skeleton pairs blended with DDIM inversion (the paper's setting):
 - ``t0_error``: RMS of x̂0 − x0 when the model denoises a clean clip at t = 0 (normalised
   units). The first inversion step divides it by √(1 − ᾱ₀), so a model that is inexact here
   inverts to noise far from N(0, 1);
+- ``t0_error_zero_input``: the same with the decoder's input x_t zeroed (only the semantic code
+  and the skeleton left). Close to ``t0_error``: the decoder rebuilds the clip from its code and
+  does not yet copy its nearly clean input, the regime of an under-trained model;
 - ``noise_std``: the standard deviation of the DDIM-inverted noise of the inputs (1 for an
   exact model and Gaussian data);
 - ``pure_ref_error``: mean root-relative joint error of the blend's pure-reference zone against
@@ -32,7 +35,14 @@ from ..blending.subjects import Subject, cached_subject
 from ..data.cache import MotionCache
 from ..motion import positions_from_features
 
-FIELDS = ("t0_error", "noise_std", "pure_ref_error", "jitter", "jitter_ratio")
+FIELDS = (
+    "t0_error",
+    "t0_error_zero_input",
+    "noise_std",
+    "pure_ref_error",
+    "jitter",
+    "jitter_ratio",
+)
 
 
 def jitter(positions: np.ndarray) -> float:
@@ -45,12 +55,14 @@ def jitter(positions: np.ndarray) -> float:
 
 
 @torch.no_grad()
-def t0_error(engine: BlendEngine, subjects: list[Subject]) -> float:
-    """RMS of x̂0(x0, t = 0) − x0 over the real entries of these clips."""
+def t0_error(engine: BlendEngine, subjects: list[Subject], zero_input: bool = False) -> float:
+    """RMS of x̂0(x0, t = 0) − x0 over the real entries of these clips (``zero_input``: the
+    decoder sees zeros instead of x0; the encoder still sees the clip)."""
     batch = engine.batch([s.sample() for s in subjects])
     z = engine.encode(batch)
     t = torch.zeros(len(batch), dtype=torch.long, device=batch.motion.device)
-    pred = engine.net(batch.motion, t, batch.condition(), z)
+    x_t = torch.zeros_like(batch.motion) if zero_input else batch.motion
+    pred = engine.net(x_t, t, batch.condition(), z)
     real = (batch.frame_mask[:, :, None] & batch.joint_mask[:, None, :])[..., None]
     err = ((pred - batch.motion) ** 2 * real).sum() / (real.sum() * pred.shape[-1])
     return float(err.sqrt())
@@ -67,6 +79,7 @@ def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, s
     shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
     return {
         "t0_error": t0_error(engine, [ref, tgt]),
+        "t0_error_zero_input": t0_error(engine, [ref, tgt], zero_input=True),
         "noise_std": float(np.std(np.concatenate([v.ravel() for v in res.inverted.values()]))),
         "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
         "jitter": shake,
@@ -99,13 +112,15 @@ def render(record: dict) -> str:
 
 def format_rows(named: list[tuple[str, dict]]) -> str:
     lines = [
-        "| checkpoint | pairs | t=0 error | inverted noise std | pure-ref error | "
-        "jitter | jitter ratio |",
-        "|---|---|---|---|---|---|---|",
+        "| checkpoint | pairs | t=0 error | t=0 error, input zeroed | inverted noise std | "
+        "pure-ref error | jitter | jitter ratio |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, d in named:
+        zeroed = d.get("t0_error_zero_input")  # absent from records before the field existed
         lines.append(
-            f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | {d['noise_std']:.2f} | "
+            f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | "
+            f"{'–' if zeroed is None else f'{zeroed:.3f}'} | {d['noise_std']:.2f} | "
             f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} |"
         )
     return "\n".join(lines)
