@@ -56,20 +56,20 @@ def run_cli_job(
     if done.exists() and not rerun_done:
         print(f"{job_dir}: already done (rerun_done=true to run it again)")
         return json.loads(done.read_text())
-    started = time.time()
+    started, code = time.time(), code_version()  # the code the job starts on, not ends on
     try:
         run_user_task(body, debug=True)
     except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
         text = str(exc).strip()
         msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
         if is_writer():
-            _write_job_record(job_dir, started, "failed")
+            _write_job_record(job_dir, started, "failed", code)
             atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
         print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
         return None
     if is_writer():
         (job_dir / "failed.json").unlink(missing_ok=True)
-        _write_job_record(job_dir, started, "done")
+        _write_job_record(job_dir, started, "done", code)
         atomic_write_text(done, json.dumps(result, indent=1) + "\n")
     return result
 
@@ -114,13 +114,13 @@ def provenance(prog: str, argv: list[str] | None = None) -> dict[str, str]:
     }
 
 
-def _write_job_record(job_dir: Path, started: float, state: str) -> None:
+def _write_job_record(job_dir: Path, started: float, state: str, code: str) -> None:
     """``job.json``: when and where the job ran and on which code (read by the reports)."""
     record = {
         "state": state,
         "started": started,
         "seconds": time.time() - started,
-        "git": code_version(),
+        "git": code,
         "host": platform.node(),
     }
     atomic_write_text(job_dir / "job.json", json.dumps(record, indent=1) + "\n")

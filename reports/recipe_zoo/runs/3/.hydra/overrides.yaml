@@ -1,0 +1,9 @@
+- hparams_search=recipe_zoo
+- model.scheduler.kind=step
+- model.optimizer.lr=0.0005
+- callbacks=default
+- model.net.dropout=0.0
+- model.lambda_rot=1.0
+- model.net.d=64
+- data.batch_size=8
+- +optuna_trial=4

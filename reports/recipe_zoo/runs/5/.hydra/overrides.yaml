@@ -1,0 +1,10 @@
+- hparams_search=recipe_zoo_lowt
+- model.scheduler.kind=step
+- model.optimizer.lr=0.0005
+- callbacks=default
+- model.net.dropout=0.1
+- model.lambda_rot=1.0
+- model.net.d=64
+- data.batch_size=8
+- model.low_t_fraction=0.5
+- +optuna_trial=2
