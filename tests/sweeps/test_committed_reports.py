@@ -32,10 +32,24 @@ def test_committed_diagnostics_tables_rebuild_from_their_records(tmp_path):
 
     from nmb_lightning.evaluation.diagnostics import render
 
-    root = Path(__file__).resolve().parents[2] / "reports" / "diagnostics"
-    folders = sorted(p.parent for p in root.glob("*/diagnostics.json"))
+    folders = sorted(p.parent for p in REPORTS.glob("**/diagnostics.json"))
     assert folders, "no committed diagnostics record"
     for f in folders:
         record = json.loads((f / "diagnostics.json").read_text())
         assert "git" in record["_provenance"] and "command" in record["_provenance"]
         assert (f / "diagnostics.md").read_text() == render(record) + "\n", f
+
+
+def test_committed_learning_curves_rebuild_from_their_records():
+    """Every committed curve.md (evaluation.curve) is what its curve.json renders to."""
+    import json
+
+    from nmb_lightning.evaluation.curve import render
+
+    folders = sorted(p.parent for p in REPORTS.glob("**/curve.json"))
+    if not folders:
+        pytest.skip("no committed learning curve")
+    for f in folders:
+        record = json.loads((f / "curve.json").read_text())
+        assert "git" in record["_provenance"] and record["rows"], f
+        assert (f / "curve.md").read_text() == render(record) + "\n", f
