@@ -200,6 +200,34 @@ def format_row(row: dict) -> str:
     return "| " + " | ".join(_cell(f, row.get(k)) for k, _, f in COLUMNS) + " |"
 
 
+def power_fit(steps: list[float], values: list[float]) -> tuple[float, float] | None:
+    """(a, b) of values ≈ a·steps^b, least squares in log-log; None with < 3 usable points."""
+    pts = [(s, v) for s, v in zip(steps, values, strict=True) if s > 0 and v > 0]
+    if len(pts) < 3:
+        return None
+    b, log_a = np.polyfit(np.log([p[0] for p in pts]), np.log([p[1] for p in pts]), 1)
+    return float(np.exp(log_a)), float(b)
+
+
+def trend(record: dict, key: str = "jerk_median", factor: float = 2.0) -> str | None:
+    """One sentence: the power-law trend of ``key`` and the step at which it would reach
+    ``factor`` × the ground-truth windows' value (an extrapolation, said as one)."""
+    rows, refs = record["rows"], record.get("references", {})
+    fit = power_fit([r["step"] for r in rows], [r[key] for r in rows])
+    if fit is None or "gt" not in refs:
+        return None
+    a, b = fit
+    goal = factor * refs["gt"][key]
+    text = f"Log-log fit of the {key.replace('_', ' ')} over these checkpoints: ∝ steps^{b:.2f}"
+    if b >= 0:
+        return text + "; not falling, so no extrapolation."
+    need = (goal / a) ** (1 / b)
+    return (
+        text + f"; {factor:g}× the ground-truth windows' ({goal:.1f}) would be reached near "
+        f"{need:,.0f} steps if the trend held (an extrapolation, not a measurement)."
+    )
+
+
 def render(record: dict) -> str:
     """The curve's markdown table, then the reference rows (no model: NLA, ground truth)."""
     lines = [
@@ -216,6 +244,10 @@ def render(record: dict) -> str:
             f"| {method} | {m['fid']:.2f} | {m['proximity']:.3f} | {m['jerk_ratio']:.1f} | "
             f"{m['jerk_median']:.1f} |"
         )
+    for key in ("jerk_median", "jerk_ratio"):
+        sentence = trend(record, key)
+        if sentence:
+            lines += ["", sentence]
     return "\n".join(lines)
 
 

@@ -7,6 +7,8 @@ import math
 import subprocess
 import sys
 
+import pytest
+
 from tests.conftest import REPO
 
 
@@ -68,3 +70,18 @@ def test_curve_of_a_folder_without_checkpoints_is_one_line(tmp_path):
         res.returncode == 2
         and res.stderr.strip() == f"error: {tmp_path}: no step*.ckpt under checkpoints/"
     )
+
+
+def test_trend_extrapolates_a_falling_power_law_and_only_that():
+    from nmb_lightning.evaluation.curve import power_fit, trend
+
+    steps = [1000, 2500, 5000, 10000]
+    a, b = power_fit(steps, [50 * (s / 1000) ** -0.5 for s in steps])
+    assert a == pytest.approx(50 * 1000**0.5) and b == pytest.approx(-0.5)
+    rows = [{"step": s, "jerk_median": 50 * (s / 1000) ** -0.5} for s in steps]
+    record = {"rows": rows, "references": {"gt": {"jerk_median": 3.0}}}
+    # 2 x 3.0 = 6 = 50 (s/1000)^-0.5  ->  s = 1000 (50/6)^2
+    assert f"{1000 * (50 / 6) ** 2:,.0f} steps" in trend(record)
+    flat = {"rows": [{**r, "jerk_median": 40.0} for r in rows], "references": record["references"]}
+    assert "not falling" in trend(flat)
+    assert trend({"rows": rows[:2], "references": record["references"]}) is None
