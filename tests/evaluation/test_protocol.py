@@ -208,7 +208,9 @@ def test_committed_evaluation_tables_rebuild_from_their_records():
     renders to (``python -m nmb_lightning.report --evaluation <run>``)."""
     from nmb_lightning.evaluate import render
 
-    runs = sorted((REPO / "reports" / "evaluation").glob("**/metrics.json"))
+    runs = sorted(  # every committed evaluation record (sweep job records live under runs/)
+        p for p in (REPO / "reports").glob("**/metrics.json") if "runs" not in p.parts
+    )
     assert runs, "no committed evaluation records"
     for path in runs:
         rec = json.loads(path.read_text())
