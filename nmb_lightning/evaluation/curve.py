@@ -15,7 +15,6 @@ again) and ``curve.png`` the plot, with the run's validation loss beside.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import subprocess
@@ -55,15 +54,9 @@ def step_checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
 
 def val_losses(run_dir: Path) -> dict[int, float]:
     """step -> val/loss of the run's CSV log (empty when there is none)."""
-    path = Path(run_dir) / "csv" / "metrics.csv"
-    if not path.exists():
-        return {}
-    out = {}
-    with open(path) as f:
-        for row in csv.DictReader(f):
-            if row.get("val/loss"):
-                out[int(row["step"])] = float(row["val/loss"])
-    return out
+    from ..report.collect import logged_metrics
+
+    return dict(logged_metrics(run_dir).get("val/loss", []))
 
 
 def _nearest(values: dict[int, float], step: int) -> float:
@@ -127,9 +120,7 @@ def curve(
     fractions: list[float] | None = None,
 ) -> dict:
     """The record: one row per step checkpoint, plus the reference rows of the last one."""
-    from ..blending import load_checkpoint, make_engine
-    from .diagnostics import diagnose
-    from .pairs import make_pairs
+    from .diagnostics import diagnose_checkpoint
 
     ckpts = step_checkpoints(run_dir)
     if not ckpts:
@@ -145,10 +136,7 @@ def curve(
         summary = summarise(
             run_evaluation(ckpt, out / f"step_{step:07d}", steps, fid_ckpt, extra or [])
         )
-        model = load_checkpoint(ckpt)
-        cache = model.open_cache(None, required=True)
-        pairs = make_pairs(cache, "in_skel", "walk_run")[:diag_pairs]
-        diag = diagnose(make_engine(model), cache, pairs, steps)
+        diag = diagnose_checkpoint(ckpt, steps, diag_pairs)
         rows.append(
             {
                 "step": step,

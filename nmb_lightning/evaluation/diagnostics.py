@@ -103,6 +103,21 @@ def diagnose(
     return {"steps": steps, "pairs": len(rows), **mean, "per_pair": rows}
 
 
+def diagnose_checkpoint(
+    ckpt: Path, steps: int = 20, n_pairs: int = 8, cache_dir: str | None = None, seed: int = 0
+) -> dict:
+    """:func:`diagnose` on a checkpoint's first ``n_pairs`` in-skeleton walk→run pairs."""
+    from ..blending import load_checkpoint, make_engine
+    from .pairs import make_pairs
+
+    model = load_checkpoint(ckpt)
+    cache = model.open_cache(cache_dir, required=True)
+    pairs = make_pairs(cache, "in_skel", "walk_run")[:n_pairs]
+    if not pairs:
+        raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
+    return diagnose(make_engine(model), cache, pairs, steps, seed)
+
+
 def render(record: dict) -> str:
     """The table of a ``--out`` record (``python -m nmb_lightning.report --diagnostics``),
     checkpoints named by their run folder's last parts."""
@@ -127,9 +142,7 @@ def format_rows(named: list[tuple[str, dict]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..blending import load_checkpoint, make_engine
     from ..utils.fs import atomic_write_text
-    from .pairs import make_pairs
 
     parser = argparse.ArgumentParser(prog="python -m nmb_lightning.evaluation.diagnostics")
     parser.add_argument("checkpoints", nargs="+", type=Path)
@@ -142,12 +155,12 @@ def main(argv: list[str] | None = None) -> int:
     named = []
     try:
         for ckpt in args.checkpoints:
-            model = load_checkpoint(ckpt)
-            cache = model.open_cache(args.cache_dir, required=True)
-            pairs = make_pairs(cache, "in_skel", "walk_run")[: args.pairs]
-            if not pairs:
-                raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
-            named.append((str(ckpt), diagnose(make_engine(model), cache, pairs, args.steps)))
+            named.append(
+                (
+                    str(ckpt),
+                    diagnose_checkpoint(ckpt, args.steps, args.pairs, args.cache_dir, args.seed),
+                )
+            )
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -47,15 +47,21 @@ class Job:
 
     def _logged(self) -> dict[str, list[tuple[int, float]]]:
         if self._curves is None:  # read once: every plot asks for several keys
-            self._curves = {}
-            path = self.dir / "csv" / "metrics.csv"
-            if path.exists():
-                with path.open(newline="") as f:
-                    for row in csv.DictReader(f):
-                        for k, v in row.items():
-                            if k not in ("step", "epoch") and v not in (None, ""):
-                                self._curves.setdefault(k, []).append((int(row["step"]), float(v)))
+            self._curves = logged_metrics(self.dir)
         return self._curves
+
+
+def logged_metrics(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
+    """metric -> (step, value) of a run's CSV log (``csv/metrics.csv``; empty without one)."""
+    curves: dict[str, list[tuple[int, float]]] = {}
+    path = Path(run_dir) / "csv" / "metrics.csv"
+    if path.exists():
+        with path.open(newline="") as f:
+            for row in csv.DictReader(f):
+                for k, v in row.items():
+                    if k not in ("step", "epoch") and v not in (None, ""):
+                        curves.setdefault(k, []).append((int(row["step"]), float(v)))
+    return curves
 
 
 @dataclass

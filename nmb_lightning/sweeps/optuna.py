@@ -220,23 +220,22 @@ class StudyDriver:
             for trial, ret in zip(trials, returns, strict=True):
                 value = ret.return_value if ret.status == JobStatus.COMPLETED else None
                 trial.set_user_attr("job_dir", _job_dir(ret))
-                failed = not isinstance(value, Mapping) or (
-                    not value.get("pruned")
-                    and not math.isfinite(value.get(self.objective, math.nan))
-                )
-                in_a_row = in_a_row + 1 if failed else 0
+                failed = False
                 if not isinstance(value, Mapping):
                     study.tell(trial, state=TrialState.FAIL)
+                    failed = True
                 elif value.get("pruned"):
                     study.tell(trial, state=TrialState.PRUNED)
                 elif self.objective not in value or not math.isfinite(value[self.objective]):
                     study.tell(trial, state=TrialState.FAIL)
+                    failed = True
                     print(
                         f"[optuna] trial {trial.number}: no finite {self.objective!r} in "
                         f"the job's metrics ({', '.join(sorted(value)) or 'none'})"
                     )
                 else:
                     study.tell(trial, float(value[self.objective]))
+                in_a_row = in_a_row + 1 if failed else 0
             if self.max_failures and in_a_row >= self.max_failures:
                 write_results(study, Path(sweep_dir), self)
                 raise StudyFailing(
