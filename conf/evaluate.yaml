@@ -28,6 +28,8 @@ schedule:                # +schedule=linear|ease|ease2|constant
 repetitions: 5           # samples per pair for the stochastic settings
 batch_size: auto         # pairs per denoising call, one skeleton per batch; auto: 1 on CPU (where
                          # batching measured slower), 8 on GPU; same metrics either way
+reuse_inversions: true   # DDIM-invert each clip once for all its pairs and settings (exact:
+                         # inversion is deterministic); false: every pair inverts its own clips
 pool_cap: 30
 seed: 0
 reconstruction: hybrid

@@ -84,6 +84,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         reconstruction=cfg.reconstruction,
         metric_source=cfg.metric_source,
         batch_size=_batch_size(cfg.get("batch_size", "auto"), str(cfg.device)),
+        reuse_inversions=bool(cfg.get("reuse_inversions", True)),
     )
     fid = None
     if cfg.get("fid_ckpt"):

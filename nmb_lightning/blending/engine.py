@@ -6,7 +6,9 @@ repetitions of a stochastic blend are sampled as one batch.
 
 from __future__ import annotations
 
+import hashlib
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -85,6 +87,44 @@ class _Plan:
     inverted: dict[str, torch.Tensor] = field(default_factory=dict)
 
 
+def inversion_key(sample: dict, sched: NoiseSchedule, spacing: str) -> str:
+    """What a clip's DDIM inversion depends on, hashed: the normalised clip and every
+    skeleton condition the network reads, and the schedule's steps."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(f"{sched.num_steps}|{spacing}|{sample['crop_start']}|".encode())
+    for name in ("motion", "rest", "names", "mean", "std", "relations", "distances"):
+        a = np.ascontiguousarray(sample[name])
+        h.update(f"{name}{a.shape}{a.dtype}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+class InversionCache:
+    """Inverted noise by :func:`inversion_key`, at most ``size`` clips (oldest dropped)."""
+
+    def __init__(self, size: int = 512):
+        self.size = size
+        self._store: OrderedDict[str, torch.Tensor] = OrderedDict()
+        self.hits = self.misses = 0
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._store
+
+    def __len__(self) -> int:
+        return len(self._store)
+
+    def get(self, key: str) -> torch.Tensor:
+        self.hits += 1
+        self._store.move_to_end(key)
+        return self._store[key]
+
+    def put(self, key: str, noise: torch.Tensor) -> None:
+        self.misses += 1
+        self._store[key] = noise.clone()  # not a view of the whole batch's noise
+        while len(self._store) > self.size:
+            self._store.popitem(last=False)
+
+
 class BlendEngine:
     """Runs the diffusion model for blends: encode, invert, sample."""
 
@@ -109,6 +149,12 @@ class BlendEngine:
         self.device = torch.device(device)
         # progress(stage, done, total) after each denoising call: the CLI's progress lines
         self.progress: Callable[[str, int, int], None] | None = None
+        # inverted clips kept for reuse (the evaluation protocol blends each clip in several
+        # pairs and settings); None: every blend inverts its own clips
+        self.inversions: InversionCache | None = None
+        # clips per inversion call: on a CPU one clip at a time (no padding to the longer
+        # clip: 19 % faster for the zoo's in-skeleton pairs), elsewhere all in one batch
+        self.inversion_batch: int | None = 1 if self.device.type == "cpu" else None
 
     # --- pieces ------------------------------------------------------------------------------
     def batch(self, samples: list[dict]) -> MotionBatch:
@@ -236,14 +282,7 @@ class BlendEngine:
             for r, role in enumerate(("ref", "tgt") if p.mode == "in_skel" else ("ref",))
         ]
         if todo:
-            subjects = [getattr(p.job, role) for p, role, _ in todo]
-            clips = self.batch([s.sample() for s in subjects])
-            z_inv = None
-            if z_all is not None:
-                z_inv = z_all[[row for _, _, row in todo], : clips.motion.shape[1] + 1]
-            noise = self.invert(clips, z_inv, sched)
-            for i, ((p, role, _), s) in enumerate(zip(todo, subjects, strict=True)):
-                p.inverted[role] = noise[i, : s.n_frames, : s.character.n_joints]
+            self._invert_clips(todo, z_all, sched)
         timings["inversion"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -290,6 +329,41 @@ class BlendEngine:
                 )
             )
         return results
+
+    def _invert_clips(
+        self, todo: list[tuple[_Plan, str, int]], z_all: torch.Tensor | None, sched: NoiseSchedule
+    ) -> None:
+        """DDIM-invert the clips of ``todo`` (plan, role, row of ``z_all``) into the plans, in
+        padded batches of :attr:`inversion_batch` clips. With :attr:`inversions` set, a clip already inverted (same sample,
+        same schedule) is taken from it and a clip met twice is inverted once: inversion is
+        deterministic, so reuse changes nothing but the time."""
+        subjects = [getattr(p.job, role) for p, role, _ in todo]
+        samples = [s.sample() for s in subjects]
+        cache = self.inversions
+        keys = [inversion_key(x, sched, self.spacing) for x in samples]
+        got: dict[str, torch.Tensor] = {}
+        first: dict[str, int] = {}  # key -> the todo entry that inverts it
+        for i, key in enumerate(keys):
+            if cache is not None and key in cache and key not in got:
+                got[key] = cache.get(key)
+            elif key not in got and key not in first:
+                first[key] = i
+        missing = list(first.values())
+        size = self.inversion_batch or len(missing)
+        for c in range(0, len(missing), size):
+            rows = missing[c : c + size]
+            clips = self.batch([samples[i] for i in rows])
+            z_inv = None
+            if z_all is not None:
+                z_inv = z_all[[todo[i][2] for i in rows], : clips.motion.shape[1] + 1]
+            noise = self.invert(clips, z_inv, sched)
+            for r, i in enumerate(rows):
+                s = subjects[i]
+                got[keys[i]] = noise[r, : s.n_frames, : s.character.n_joints]
+                if cache is not None:
+                    cache.put(keys[i], got[keys[i]])
+        for (p, role, _), key in zip(todo, keys, strict=True):
+            p.inverted[role] = got[key]
 
     def _plan(self, job: BlendJob) -> _Plan:
         """The checks and the timeline of one job (errors name its inputs)."""

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..blending.engine import BlendEngine, BlendJob, BlendResult
+from ..blending.engine import BlendEngine, BlendJob, BlendResult, InversionCache
 from ..blending.export import features_to_motion
 from ..blending.schedules import Schedule
 from ..blending.subjects import CharacterConditions, Subject, cached_subject, character_data
@@ -47,6 +47,7 @@ class EvalConfig:
     reconstruction: str = "hybrid"
     metric_source: str = "export"  # export: the BVH as written (F.2) | features: before export
     batch_size: int = 8  # pairs per denoising call (1: one pair at a time)
+    reuse_inversions: bool = True  # invert each clip once for all its pairs and settings
 
     def __post_init__(self) -> None:
         if self.batch_size < 1:
@@ -88,6 +89,10 @@ class Evaluator:
             raise ValueError("fid_ckpt must be an NMB checkpoint: its encoder defines FID")
         self.engine, self.cache, self.cfg, self.anytop = engine, cache, cfg, anytop
         self.fid_engine = fid_engine or engine
+        if cfg.reuse_inversions:  # DDIM inversion is deterministic: a clip's noise is reused
+            for e in (engine, anytop):
+                if e is not None and e.inversions is None:
+                    e.inversions = InversionCache()
         self._chars: dict[str, _GroundTruthPool] = {}
         self._sources: dict[str, list[str]] = defaultdict(list)
         # input clips' codes, shared by methods: (own encoder?, source) -> (T, d)
