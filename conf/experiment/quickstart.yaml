@@ -11,6 +11,7 @@ model:
     layers: 2
     heads: 4
     ffn: 256
+    recompute_ffn: false   # a 256-wide FFN: little memory to save, the time matters
   optimizer:
     lr: 5.0e-4
   scheduler:

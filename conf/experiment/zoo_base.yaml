@@ -17,6 +17,7 @@ model:
     layers: 2
     heads: 4
     ffn: 256
+    recompute_ffn: false   # a 256-wide FFN: little memory to save, the time matters
   optimizer:
     lr: 1.0e-3
   scheduler:

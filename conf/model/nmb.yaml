@@ -19,6 +19,8 @@ net:
   bias_form: key_i         # key_i (reference) | standard
   shared_tables: null      # null: per layer for nmb, shared for anytop
   checkpointing: false     # recompute layer activations in backward (less memory)
+  recompute_ffn: true      # CPU training: recompute the FFN's 1024-wide hidden layer in backward
+                           # (same gradients; paper step 4.7 -> 4.0 GB peak, +6 % time)
 optimizer:
   _target_: torch.optim.AdamW
   _partial_: true

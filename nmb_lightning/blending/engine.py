@@ -334,9 +334,9 @@ class BlendEngine:
         self, todo: list[tuple[_Plan, str, int]], z_all: torch.Tensor | None, sched: NoiseSchedule
     ) -> None:
         """DDIM-invert the clips of ``todo`` (plan, role, row of ``z_all``) into the plans, in
-        padded batches of :attr:`inversion_batch` clips. With :attr:`inversions` set, a clip already inverted (same sample,
-        same schedule) is taken from it and a clip met twice is inverted once: inversion is
-        deterministic, so reuse changes nothing but the time."""
+        padded batches of :attr:`inversion_batch` clips. With :attr:`inversions` set, a clip
+        already inverted (same sample, same schedule) is taken from it and a clip met twice is
+        inverted once: inversion is deterministic, so reuse changes nothing but the time."""
         subjects = [getattr(p.job, role) for p, role, _ in todo]
         samples = [s.sample() for s in subjects]
         cache = self.inversions

@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .dropout import FastDropout, keep_mask, uses_torch_kernel
+from .lean import dropout_attention
 
 NEG = -1e9
 SHARED = "_shared"  # the cond key of the per-batch tensors (see :func:`shared`)
@@ -59,10 +60,9 @@ def attend(
         return _fused(q, k, v, mask)
     if uses_torch_kernel(q):
         return F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=p)
-    scores = torch.matmul(q * (1.0 / math.sqrt(q.shape[-1])), k.transpose(-1, -2)).add_(mask)
-    probs = torch.softmax(scores, dim=-1)
-    keep, scale = keep_mask(probs.shape, p, probs.device)
-    return torch.matmul(probs * keep, v).mul_(scale)
+    shape = torch.broadcast_shapes((*q.shape[:-1], k.shape[-2]), mask.shape)
+    keep, scale = keep_mask(shape, p, q.device)
+    return dropout_attention(q, k, v, mask, keep, scale)  # keeps no dropped copy (lean.py)
 
 
 def _fused(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from .attention import RelationTables, SpatialAttention, TemporalAttention
-from .dropout import FastDropout
+from .dropout import FastDropout, keep_mask, uses_torch_kernel
+from .lean import feed_forward
 
 
 class SemanticModulation(nn.Module):
@@ -73,6 +74,19 @@ class STTLayer(nn.Module):
             nn.Linear(ffn, d),
             FastDropout(dropout),
         )
+        # training on a CPU: recompute the FFN's wide hidden layer in the backward pass
+        # instead of keeping it (one more d×ffn matmul per layer, ~1/4 less memory)
+        self.recompute_ffn = False
+
+    def _ffn(self, h: torch.Tensor) -> torch.Tensor:
+        """The FFN; while training on a CPU through :func:`.lean.gelu_drop_linear`, which
+        keeps the GELU input but not its dropped output (the same numbers, less memory)."""
+        if not (self.training and torch.is_grad_enabled()) or uses_torch_kernel(h):
+            return self.ffn(h)
+        first, _, drop, second, drop_out = self.ffn
+        shape = (*h.shape[:-1], first.out_features)
+        keep, scale = keep_mask(shape, drop.p, h.device) if drop.p > 0 else (None, 1.0)
+        return drop_out(feed_forward(h, first, second, keep, scale, self.recompute_ffn))
 
     def forward(
         self,
@@ -87,7 +101,7 @@ class STTLayer(nn.Module):
         h = self.norm_t(h + self.temporal(h, cond))
         if self.placement == "inside":
             h = self.norm_m(h + self.modulation(h, z))
-        h = self.norm_f(h + self.ffn(h))
+        h = self.norm_f(h + self._ffn(h))
         if self.placement == "after":
             h = self.norm_m(h + self.modulation(h, z))
         return h

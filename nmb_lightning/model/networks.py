@@ -256,6 +256,7 @@ def build_model(
     pool: str = "mean",
     virtual_joints: int = 5,
     encoder_positions: str = "crop",
+    recompute_ffn: bool = False,
 ) -> MotionAutoencoder:
     """The model from plain config values (Hydra calls this).
 
@@ -263,6 +264,8 @@ def build_model(
     from the encoder's input (``ablation_target="both"``: from the decoder's input too).
     shared_tables: relation tables shared by all layers (AnyTop) or per layer (NMB, default).
     checkpointing: recompute each layer's activations in the backward pass (memory for time).
+    recompute_ffn: recompute only the FFN's wide hidden layer there (CPU training; bit-identical
+    gradients, one more matmul per layer).
     pool / virtual_joints / encoder_positions: see :class:`SemanticEncoder`.
     """
     if kind not in ("nmb", "anytop"):
@@ -282,13 +285,12 @@ def build_model(
         checkpointing=checkpointing,
     )
     dec_slots = slots if ablation_target == "both" else None
-    if kind == "anytop":
-        return MotionAutoencoder(
-            StochasticDecoder(name_dim, modulation=None, slots=dec_slots, **common)
-        )
-    return MotionAutoencoder(
-        StochasticDecoder(name_dim, modulation=modulation, slots=dec_slots, **common),
-        SemanticEncoder(
+    decoder = StochasticDecoder(
+        name_dim, modulation=None if kind == "anytop" else modulation, slots=dec_slots, **common
+    )
+    encoder = None
+    if kind == "nmb":
+        encoder = SemanticEncoder(
             name_dim,
             head_depth=head_depth,
             slots=slots,
@@ -296,5 +298,9 @@ def build_model(
             virtual_joints=virtual_joints,
             positions=encoder_positions,
             **common,
-        ),
-    )
+        )
+    net = MotionAutoencoder(decoder, encoder)
+    for layer in net.modules():
+        if isinstance(layer, STTLayer):
+            layer.recompute_ffn = recompute_ffn
+    return net
