@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nmb_lightning.blending import make_engine
-from nmb_lightning.blending.engine import BlendError, BlendJob
+from nmb_lightning.blending.engine import BlendError, BlendJob, InversionCache
 from nmb_lightning.blending.subjects import cached_subject
 from nmb_lightning.evaluation import EvalConfig, Evaluator, evaluate_pairs
 
@@ -86,6 +86,30 @@ def test_batched_ddpm_chains_draw_each_jobs_own_noise(tiny_model):
         engine.blend_many([jobs[0], BlendJob(wolf, pony, mode="cross", sampler="ddim")], steps=4)
 
 
+def test_an_inversion_cache_inverts_each_clip_once_and_changes_nothing(tiny_model):
+    """Three pairs over three clips: three inversions instead of six (a clip met twice in one
+    batch is inverted once, a clip of an earlier blend is taken from the cache), and every
+    blend is the uncached engine's."""
+    names = ("Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0", "Wolf/Wolf___Idle_0")
+    a, b, c = (_subject(tiny_model, n) for n in names)
+    plain, cached = make_engine(tiny_model), make_engine(tiny_model)
+    cached.inversions = InversionCache()
+    inverted = []
+    invert = cached.invert
+    cached.invert = lambda batch, z, sched: inverted.append(len(batch)) or invert(batch, z, sched)
+    first = [BlendJob(a, b, overlap=20, seed=1), BlendJob(b, c, overlap=20, seed=2)]
+    later = [BlendJob(a, c, overlap=20, seed=3)]
+    got = cached.blend_many(first, steps=4) + cached.blend_many(later, steps=4)
+    assert sum(inverted) == 3 and len(cached.inversions) == 3
+    assert cached.inversions.hits == 2  # a and c in the later call (b twice: one inversion)
+    for job, res in zip(first + later, got, strict=True):
+        want = plain.blend_many([job], steps=4)[0]
+        np.testing.assert_allclose(res.features, want.features, atol=2e-4, rtol=1e-4)
+    # another schedule is another inversion
+    cached.blend_many([BlendJob(a, b, overlap=20)], steps=3)
+    assert len(cached.inversions) == 5
+
+
 def test_evaluation_in_batches_gives_the_one_at_a_time_metrics(tiny_model):
     cache = tiny_model.open_cache(required=True)
     pairs = [
@@ -94,15 +118,17 @@ def test_evaluation_in_batches_gives_the_one_at_a_time_metrics(tiny_model):
         ("Raven/Raven___Walk_0", "Raven/Raven___Run_0"),
     ]
     out = {}
-    for bs in (1, 2):
-        ev = Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=3, batch_size=bs))
-        out[bs] = evaluate_pairs(ev, "in_skel", "ours_ddim", pairs)
-    assert out[1]["pairs"] == out[2]["pairs"] == 3
-    for key, m in out[1]["metrics"].items():
-        for stat in ("mean", "std"):
-            assert out[2]["metrics"][key][stat] == pytest.approx(m[stat], rel=1e-3, abs=1e-4), (
-                key,
-                stat,
-            )
+    for bs, reuse in ((1, False), (1, True), (2, True)):
+        cfg = EvalConfig(steps=3, batch_size=bs, reuse_inversions=reuse)
+        ev = Evaluator(make_engine(tiny_model), cache, cfg)
+        out[bs, reuse] = evaluate_pairs(ev, "in_skel", "ours_ddim", pairs)
+        assert (ev.engine.inversions is not None) == reuse
+    base = out[1, False]
+    for got in out.values():
+        assert got["pairs"] == 3
+        for key, m in base["metrics"].items():
+            for stat in ("mean", "std"):
+                want = pytest.approx(m[stat], rel=1e-3, abs=1e-4)
+                assert got["metrics"][key][stat] == want, (key, stat)
     with pytest.raises(ValueError, match="batch_size"):
         EvalConfig(batch_size=0)
