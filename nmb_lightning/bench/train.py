@@ -17,7 +17,7 @@ from .motion import shared_data_dir
 JMAX = 143
 
 
-def _measure(cache_dir: str, padded: bool, repeats: int, out, recompute_ffn: bool = True) -> None:
+def _measure(cache_dir: str, padded: bool, repeats: int, recompute_ffn: bool, out) -> None:
     import contextlib
     import os
     import time
