@@ -101,36 +101,24 @@ def bench_train(repeats: int) -> list[Result]:
             kept, mem_kept, _, flops_kept, limit_kept = _run(cache, False, repeats, False)
             padded, mem_pad, _, _, _ = _run(cache, True, 1)  # one timed padded step: ~1 min each
             rows.append(
-                Result(
-                    "train",
+                _step(
                     f"step_{name}_keep_hidden",
-                    1 / statistics.median(kept),
-                    1 / max(kept),
-                    1 / min(kept),
-                    "steps/s",
-                    True,
-                    ratio=statistics.median(kept) / statistics.median(ours),
-                    compared_to="recompute_ffn (the default)",
-                    note=(
-                        f"model.net.recompute_ffn=false: peak RSS {mem_kept:.2f} GB (default "
-                        f"{mem:.2f} GB); {flops_kept / 1e9:.0f} GFLOP counted = "
-                        f"{flops_kept / statistics.median(kept) / 1e9:.0f} GFLOP/s "
-                        f"({100 * flops_kept / statistics.median(kept) / 1e9 / limit_kept:.0f}% "
-                        "of matmul)"
-                    ),
+                    kept,
+                    statistics.median(kept) / statistics.median(ours),
+                    "recompute_ffn (the default)",
+                    f"model.net.recompute_ffn=false: peak RSS {mem_kept:.2f} GB (default "
+                    f"{mem:.2f} GB); {flops_kept / 1e9:.0f} GFLOP counted = "
+                    f"{flops_kept / statistics.median(kept) / 1e9:.0f} GFLOP/s "
+                    f"({100 * flops_kept / statistics.median(kept) / 1e9 / limit_kept:.0f}% "
+                    "of matmul)",
                 )
             )
-            r = Result(
-                "train",
-                f"step_{name}",
-                1 / statistics.median(ours),
-                1 / max(ours),
-                1 / min(ours),
-                "steps/s",
-                True,
-                ratio=statistics.median(padded) / statistics.median(ours),
-                compared_to=f"padded to {JMAX} joints",
-                note=(
+            rows.append(
+                _step(
+                    f"step_{name}",
+                    ours,
+                    statistics.median(padded) / statistics.median(ours),
+                    f"padded to {JMAX} joints",
                     f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}, "
                     f"recompute_ffn; peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded "
                     f"step {statistics.median(padded):.1f} s; the model's "
@@ -138,11 +126,27 @@ def bench_train(repeats: int) -> list[Result]:
                     f"{(flops - flops_kept) / 1e9:.0f} GFLOP more, not counted) = "
                     f"{flops_kept / statistics.median(ours) / 1e9:.0f} GFLOP/s "
                     f"({100 * flops_kept / statistics.median(ours) / 1e9 / limit:.0f}% of "
-                    f"matmul); targets >= 45% of matmul, <= 4 GB"
-                ),
+                    f"matmul); targets >= 45% of matmul, <= 4 GB",
+                )
             )
-            rows.append(r)
     return rows
+
+
+def _step(name: str, times: list[float], ratio: float, compared_to: str, note: str) -> Result:
+    """A train-step row in steps/s from its step times."""
+    med = statistics.median(times)
+    return Result(
+        "train",
+        name,
+        1 / med,
+        1 / max(times),
+        1 / min(times),
+        "steps/s",
+        True,
+        ratio=ratio,
+        compared_to=compared_to,
+        note=note,
+    )
 
 
 QUICKSTART = dict(d=64, layers=2, heads=4, ffn=256)  # conf/experiment/quickstart.yaml
