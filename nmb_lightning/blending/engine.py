@@ -100,7 +100,9 @@ def inversion_key(sample: dict, sched: NoiseSchedule, spacing: str) -> str:
 
 
 class InversionCache:
-    """Inverted noise by :func:`inversion_key`, at most ``size`` clips (oldest dropped)."""
+    """Inverted noise by :func:`inversion_key`, at most ``size`` clips (oldest dropped).
+
+    It belongs to one engine, i.e. one network: the key does not cover the weights."""
 
     def __init__(self, size: int = 512):
         self.size = size
