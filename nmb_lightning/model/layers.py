@@ -75,12 +75,12 @@ class STTLayer(nn.Module):
             FastDropout(dropout),
         )
         # training on a CPU: recompute the FFN's wide hidden layer in the backward pass
-        # instead of keeping it (one more d×ffn matmul per layer, ~1/4 less memory)
+        # instead of keeping it (one more d×ffn matmul per layer; ~1/4 fewer kept activations)
         self.recompute_ffn = False
 
     def _ffn(self, h: torch.Tensor) -> torch.Tensor:
-        """The FFN; while training on a CPU through :func:`.lean.gelu_drop_linear`, which
-        keeps the GELU input but not its dropped output (the same numbers, less memory)."""
+        """The FFN; while training on a CPU through :func:`.lean.feed_forward`, which keeps
+        the GELU input but not its dropped output (the same numbers, less memory)."""
         if not (self.training and torch.is_grad_enabled()) or uses_torch_kernel(h):
             return self.ffn(h)
         first, _, drop, second, drop_out = self.ffn

@@ -4,12 +4,13 @@ Autograd keeps every intermediate an op needs, so the FFN's ``Linear → GELU �
 Linear`` keeps both the 1024-wide GELU input and the dropped GELU output, and attention with
 dropout keeps the probabilities and their dropped copy. Both copies are one cheap element-wise
 pass away from what is kept anyway, so these functions keep only the GELU input (and the byte
-keep mask) and the probabilities, and recompute the rest in the backward pass. On the paper
-architecture's Truebones step that is ~40 % of the saved activations (``python -m
-nmb_lightning.bench train``); the recomputation is two element-wise passes per layer.
+keep mask) and the probabilities, and recompute the rest in the backward pass. On a Truebones
+batch of the paper architecture the kept activations go 4.97 → 3.46 GB, 2.63 GB when the FFN's
+hidden layer is recomputed too (``recompute``; ``reports/performance.md``); the recomputation
+is a few element-wise passes per layer.
 
-Forward values are bit-identical to the plain ops (the same calls in the same order); the
-gradients are the same expressions, so training takes the same path to float rounding.
+Forward values and gradients are bit-identical to the plain ops' (the same calls in the same
+order, ``tests/model/test_lean.py``), so training takes exactly the same path.
 """
 
 from __future__ import annotations
