@@ -100,16 +100,17 @@ def bench_train(repeats: int) -> list[Result]:
             ours, mem, joints, flops, limit = _run(cache, False, repeats)
             kept, mem_kept, _, flops_kept, limit_kept = _run(cache, False, repeats, False)
             padded, mem_pad, _, _, _ = _run(cache, True, 1)  # one timed padded step: ~1 min each
+            t_ours, t_kept, t_pad = (statistics.median(t) for t in (ours, kept, padded))
             rows.append(
                 _step(
                     f"step_{name}_keep_hidden",
                     kept,
-                    statistics.median(kept) / statistics.median(ours),
+                    t_kept / t_ours,
                     "recompute_ffn (the default)",
                     f"model.net.recompute_ffn=false: peak RSS {mem_kept:.2f} GB (default "
                     f"{mem:.2f} GB); {flops_kept / 1e9:.0f} GFLOP counted = "
-                    f"{flops_kept / statistics.median(kept) / 1e9:.0f} GFLOP/s "
-                    f"({100 * flops_kept / statistics.median(kept) / 1e9 / limit_kept:.0f}% "
+                    f"{flops_kept / t_kept / 1e9:.0f} GFLOP/s "
+                    f"({100 * flops_kept / t_kept / 1e9 / limit_kept:.0f}% "
                     "of matmul)",
                 )
             )
@@ -117,15 +118,15 @@ def bench_train(repeats: int) -> list[Result]:
                 _step(
                     f"step_{name}",
                     ours,
-                    statistics.median(padded) / statistics.median(ours),
+                    t_pad / t_ours,
                     f"padded to {JMAX} joints",
                     f"H=128 L=4, batch 10 x 40 frames, mean padded J {joints:.0f}, "
                     f"recompute_ffn; peak RSS {mem:.2f} GB (padded: {mem_pad:.2f} GB); padded "
-                    f"step {statistics.median(padded):.1f} s; the model's "
+                    f"step {t_pad:.1f} s; the model's "
                     f"{flops_kept / 1e9:.0f} GFLOP (the recomputed FFN matmul, "
                     f"{(flops - flops_kept) / 1e9:.0f} GFLOP more, not counted) = "
-                    f"{flops_kept / statistics.median(ours) / 1e9:.0f} GFLOP/s "
-                    f"({100 * flops_kept / statistics.median(ours) / 1e9 / limit:.0f}% of "
+                    f"{flops_kept / t_ours / 1e9:.0f} GFLOP/s "
+                    f"({100 * flops_kept / t_ours / 1e9 / limit:.0f}% of "
                     f"matmul); targets >= 45% of matmul, <= 4 GB",
                 )
             )
@@ -134,11 +135,10 @@ def bench_train(repeats: int) -> list[Result]:
 
 def _step(name: str, times: list[float], ratio: float, compared_to: str, note: str) -> Result:
     """A train-step row in steps/s from its step times."""
-    med = statistics.median(times)
     return Result(
         "train",
         name,
-        1 / med,
+        1 / statistics.median(times),
         1 / max(times),
         1 / min(times),
         "steps/s",

@@ -346,9 +346,11 @@ class BlendEngine:
         got: dict[str, torch.Tensor] = {}
         first: dict[str, int] = {}  # key -> the todo entry that inverts it
         for i, key in enumerate(keys):
-            if cache is not None and key in cache and key not in got:
+            if key in got or key in first:
+                continue
+            if cache is not None and key in cache:
                 got[key] = cache.get(key)
-            elif key not in got and key not in first:
+            else:
                 first[key] = i
         missing = list(first.values())
         size = self.inversion_batch or len(missing)

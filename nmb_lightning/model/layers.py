@@ -55,6 +55,7 @@ class STTLayer(nn.Module):
         bias_form: str = "key_i",
         tables: RelationTables | None = None,
         n_codes: int = 6,
+        recompute_ffn: bool = False,
     ):
         super().__init__()
         if modulation not in (None, "inside", "after"):
@@ -76,7 +77,7 @@ class STTLayer(nn.Module):
         )
         # training on a CPU: recompute the FFN's wide hidden layer in the backward pass
         # instead of keeping it (one more d×ffn matmul per layer; ~1/4 fewer kept activations)
-        self.recompute_ffn = False
+        self.recompute_ffn = recompute_ffn
 
     def _ffn(self, h: torch.Tensor) -> torch.Tensor:
         """The FFN; while training on a CPU through :func:`.lean.feed_forward`, which keeps

@@ -96,19 +96,15 @@ class _DropoutAttention(torch.autograd.Function):
         s = 1.0 / math.sqrt(q.shape[-1])
         g = g * ctx.rescale
         dropped = probs * keep
-        grad_v = _sum_to(torch.matmul(dropped.transpose(-1, -2), g), v.shape)
+        grad_v = torch.matmul(dropped.transpose(-1, -2), g).sum_to_size(v.shape)
         del dropped
         grad_p = torch.matmul(g, v.transpose(-1, -2)).mul_(keep)
         grad_s = torch._softmax_backward_data(grad_p, probs, -1, probs.dtype)
         del grad_p
         grad_q = torch.matmul(grad_s, k).mul_(s)
-        grad_k = _sum_to(torch.matmul(grad_s.transpose(-1, -2), q * s), k.shape)
+        grad_k = torch.matmul(grad_s.transpose(-1, -2), q * s).sum_to_size(k.shape)
         grad_mask = grad_s.sum_to_size(ctx.mask_shape) if ctx.needs_input_grad[3] else None
-        return _sum_to(grad_q, q.shape), grad_k, grad_v, grad_mask, None, None
-
-
-def _sum_to(x: torch.Tensor, shape: torch.Size) -> torch.Tensor:
-    return x if x.shape == shape else x.sum_to_size(shape)
+        return grad_q.sum_to_size(q.shape), grad_k, grad_v, grad_mask, None, None
 
 
 def dropout_attention(

@@ -114,6 +114,7 @@ class SemanticEncoder(nn.Module):
         pool: str = "mean",
         virtual_joints: int = 5,
         positions: str = "crop",
+        recompute_ffn: bool = False,
     ):
         super().__init__()
         if pool not in POOLS:
@@ -141,6 +142,7 @@ class SemanticEncoder(nn.Module):
             dropout=dropout,
             bias_form=bias_form,
             n_codes=8 if self.virtual is not None else 6,
+            recompute_ffn=recompute_ffn,
         )
         in_d = d * (virtual_joints if self.virtual is not None else 1)
         dims = [in_d] + [(in_d + d) // 2] * (head_depth - 1) + [d]
@@ -186,6 +188,7 @@ class StochasticDecoder(nn.Module):
         shared_tables: bool = False,
         n_features: int = 13,
         checkpointing: bool = False,
+        recompute_ffn: bool = False,
     ):
         super().__init__()
         self.d = d
@@ -201,6 +204,7 @@ class StochasticDecoder(nn.Module):
             timestep=True,
             modulation=modulation,
             bias_form=bias_form,
+            recompute_ffn=recompute_ffn,
         )
         self.root_head = nn.Linear(d, n_features)
         self.joint_head = nn.Linear(d, n_features)
@@ -283,6 +287,7 @@ def build_model(
         bias_form=bias_form,
         shared_tables=shared,
         checkpointing=checkpointing,
+        recompute_ffn=recompute_ffn,
     )
     dec_slots = slots if ablation_target == "both" else None
     decoder = StochasticDecoder(
@@ -299,8 +304,4 @@ def build_model(
             positions=encoder_positions,
             **common,
         )
-    net = MotionAutoencoder(decoder, encoder)
-    for layer in net.modules():
-        if isinstance(layer, STTLayer):
-            layer.recompute_ffn = recompute_ffn
-    return net
+    return MotionAutoencoder(decoder, encoder)
