@@ -21,6 +21,8 @@ net:
   checkpointing: false     # recompute layer activations in backward (less memory)
   recompute_ffn: true      # CPU training: recompute the FFN's 1024-wide hidden layer in backward
                            # (same gradients; paper step 4.7 -> 4.0 GB peak, +6 % time)
+  parameterization: x0     # x0 (paper: the decoder outputs x0) | v (x0 = sqrt(abar) x_t - sqrt(1-abar) F)
+  diffusion_steps: ${model.diffusion_steps}
 optimizer:
   _target_: torch.optim.AdamW
   _partial_: true
@@ -37,6 +39,7 @@ scheduler:                 # nmb_lightning/lit/schedules.py: kind step (released
   min_lr_ratio: 0.0
 diffusion_steps: 100
 lambda_rot: 1.0
+lambda_vel: 0.0            # temporal-difference loss on x0_hat (0: paper)
 low_t_fraction: 0.0        # share of training timesteps drawn from the first low_t_steps (0: paper)
 low_t_steps: 10
 nan_policy: skip           # skip | stop

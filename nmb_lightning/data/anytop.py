@@ -16,6 +16,7 @@ import numpy as np
 
 from ..motion import Skeleton, foot_joints_for, truebones_characters
 from ..utils.fs import atomic_write_text
+from ..utils.safe_npy import UnsafePickleError, load_npy_plain
 from .cache import (
     MANIFEST,
     CharacterRecord,
@@ -42,6 +43,40 @@ def is_anytop_dir(path: Path) -> bool:
     return (path / "cond.npy").is_file() and (path / "motions").is_dir()
 
 
+# What import_anytop reads of each character's entry of cond.npy.
+REQUIRED_KEYS = (
+    "joints_names",
+    "parents",
+    "offsets",
+    "tpos_first_frame",
+    "joint_relations",
+    "joints_graph_dist",
+)
+
+
+def read_cond(path: Path) -> dict:
+    """AnyTop's condition dict {character: {key: value}}, read without running code from the
+    file (:func:`~nmb_lightning.utils.safe_npy.load_npy_plain`); every problem is one
+    :class:`PreprocessError` naming the file."""
+    try:
+        arr = load_npy_plain(path)
+        cond = arr.item() if arr.dtype.hasobject and arr.shape == () else None
+    except UnsafePickleError as exc:
+        raise PreprocessError(f"{path}: unsafe pickle, not loaded: {exc}") from None
+    except (OSError, ValueError, EOFError) as exc:
+        raise PreprocessError(f"{path}: not an AnyTop condition dict ({exc})") from None
+    if not isinstance(cond, dict):
+        raise PreprocessError(f"{path}: not an AnyTop condition dict (no dict inside)")
+    for name, entry in cond.items():
+        missing = [k for k in REQUIRED_KEYS if not isinstance(entry, dict) or k not in entry]
+        if missing:
+            raise PreprocessError(
+                f"{path}: character {name!r} lacks {', '.join(missing)} "
+                "(not an AnyTop condition dict)"
+            )
+    return cond
+
+
 def character_of_stem(stem: str) -> str:
     """AnyTop's rule: the character is the text before the first underscore."""
     return stem.split("_", 1)[0]
@@ -57,10 +92,7 @@ def import_anytop(
 ) -> Summary:
     t0 = time.perf_counter()
     src, out_dir = Path(src).expanduser().resolve(), Path(out_dir).expanduser()
-    try:
-        cond = np.load(src / "cond.npy", allow_pickle=True).item()
-    except (OSError, ValueError, AttributeError) as exc:
-        raise PreprocessError(f"{src / 'cond.npy'}: not an AnyTop condition dict ({exc})") from None
+    cond = read_cond(src / "cond.npy")
     emb = make_embedder(embedder)
     settings = {**settings_for(embedder, emb.dim), "source": "anytop"}
     _check_out_dir(out_dir, settings, overwrite)

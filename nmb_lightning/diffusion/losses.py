@@ -23,6 +23,16 @@ def masked_mse(
     return err.sum(dim=(1, 2)) / (count * x0.shape[-1])
 
 
+def temporal_difference_mse(
+    x0: torch.Tensor, x0_hat: torch.Tensor, frame_mask: torch.Tensor, joint_mask: torch.Tensor
+) -> torch.Tensor:
+    """Per-sample masked MSE of the frame-to-frame differences of x̂0 against x0's: penalises
+    jitter that the per-frame L2 averages away. (B,)"""
+    pair = frame_mask[:, 1:] & frame_mask[:, :-1]
+    d, d_hat = x0[:, 1:] - x0[:, :-1], x0_hat[:, 1:] - x0_hat[:, :-1]
+    return masked_mse(d, d_hat, pair, joint_mask)
+
+
 def sixd_to_rotmat(d6: torch.Tensor) -> torch.Tensor:
     """6D [col0, col1] (..., 6) -> (..., 3, 3) by Gram–Schmidt (roma), NaN-safe as the
     reference's 'safe' variant (nan_to_num, +1e-8)."""
@@ -59,9 +69,10 @@ def diffusion_loss(
     joint_mask: torch.Tensor,
     lambda_rot: float = 1.0,
     eps: float = 1e-6,
+    lambda_vel: float = 0.0,
 ) -> dict[str, torch.Tensor]:
-    """``loss``, ``loss_simple``, ``loss_rot`` (batch means). x0, x̂0: (B, T, J, 13) normalised;
-    mean, std: (B, J, 13)."""
+    """``loss``, ``loss_simple``, ``loss_rot`` (and ``loss_vel`` when ``lambda_vel`` > 0), batch
+    means. x0, x̂0: (B, T, J, 13) normalised; mean, std: (B, J, 13)."""
     simple = masked_mse(x0, x0_hat, frame_mask, joint_mask)
     out = {"loss_simple": simple.mean()}
     if lambda_rot:
@@ -74,4 +85,7 @@ def diffusion_loss(
     else:
         out["loss_rot"] = torch.zeros((), device=x0.device)
         out["loss"] = out["loss_simple"]
+    if lambda_vel:
+        out["loss_vel"] = temporal_difference_mse(x0, x0_hat, frame_mask, joint_mask).mean()
+        out["loss"] = out["loss"] + lambda_vel * out["loss_vel"]
     return out

@@ -188,6 +188,10 @@ def format_row(row: dict) -> str:
     return "| " + " | ".join(_cell(f, row.get(k)) for k, _, f in COLUMNS) + " |"
 
 
+FLAT_SLOPE = 1e-3  # |log-log slope| below this: a flat series (no power law to extrapolate)
+MAX_EXTRAPOLATED_STEPS = 1e12
+
+
 def power_fit(steps: list[float], values: list[float]) -> tuple[float, float] | None:
     """(a, b) of values ≈ a·steps^b, least squares in log-log; None with < 3 usable points."""
     pts = [(s, v) for s, v in zip(steps, values, strict=True) if s > 0 and v > 0]
@@ -207,9 +211,16 @@ def trend(record: dict, key: str = "jerk_median", factor: float = 2.0) -> str | 
     a, b = fit
     goal = factor * refs["gt"][key]
     text = f"Log-log fit of the {key.replace('_', ' ')} over these checkpoints: ∝ steps^{b:.2f}"
-    if b >= 0:
+    # A flat series fits a slope of ±1e-16 by rounding alone: "falling" must mean it, and the
+    # extrapolated step is computed in logs so no slope, however small, overflows.
+    if b > -FLAT_SLOPE:
         return text + "; not falling, so no extrapolation."
-    need = (goal / a) ** (1 / b)
+    log_need = (math.log(goal) - math.log(a)) / b
+    if log_need > math.log(MAX_EXTRAPOLATED_STEPS):
+        return text + f"; {factor:g}× the ground-truth windows' ({goal:.1f}) lies beyond " + (
+            f"{MAX_EXTRAPOLATED_STEPS:.0e} steps on this trend (an extrapolation)."
+        )
+    need = math.exp(log_need)
     return (
         text + f"; {factor:g}× the ground-truth windows' ({goal:.1f}) would be reached near "
         f"{need:,.0f} steps if the trend held (an extrapolation, not a measurement)."

@@ -57,6 +57,7 @@ class NMBLitModule(L.LightningModule):
         compile: bool = False,
         low_t_fraction: float = 0.0,
         low_t_steps: int = 10,
+        lambda_vel: float = 0.0,
     ):
         super().__init__()
         if nan_policy not in ("skip", "stop"):
@@ -73,6 +74,7 @@ class NMBLitModule(L.LightningModule):
         self.net = torch.compile(net) if compile else net
         self.noise_schedule = NoiseSchedule.cosine(diffusion_steps)
         self.lambda_rot = lambda_rot
+        self.lambda_vel = lambda_vel
         # What inference needs to rebuild the network alone (set by train.py), saved in every
         # checkpoint under "nmb" as plain data.
         self.inference_config: InferenceConfig | None = None
@@ -102,7 +104,14 @@ class NMBLitModule(L.LightningModule):
         z = self.net.encode(x0, cond)
         x0_hat = self.net(x_t, t, cond, z)
         return diffusion_loss(
-            x0, x0_hat, batch.mean, batch.std, batch.frame_mask, batch.joint_mask, self.lambda_rot
+            x0,
+            x0_hat,
+            batch.mean,
+            batch.std,
+            batch.frame_mask,
+            batch.joint_mask,
+            self.lambda_rot,
+            lambda_vel=self.lambda_vel,
         )
 
     def training_step(self, batch: MotionBatch, batch_idx: int):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..diffusion.schedule import NoiseSchedule
 from .attention import SHARED, RelationTables
 from .dropout import FastDropout
 from .embedding import EnrichmentBlock, sinusoidal
@@ -223,15 +224,43 @@ class StochasticDecoder(nn.Module):
         return torch.cat([self.root_head(h[:, :, :1]), self.joint_head(h[:, :, 1:])], dim=2)
 
 
+PARAMETERIZATIONS = ("x0", "v")
+
+
 class MotionAutoencoder(nn.Module):
     """NMB: semantic encoder + stochastic decoder. With ``encoder=None`` it is the AnyTop
-    baseline (an unconditioned decoder from the same blocks)."""
+    baseline (an unconditioned decoder from the same blocks).
 
-    def __init__(self, decoder: StochasticDecoder, encoder: SemanticEncoder | None = None):
+    ``parameterization`` is what the decoder's raw output F means; the forward always returns
+    x̂0. ``x0`` (the paper): x̂0 = F. ``v``: x̂0 = √ᾱ_t·x_t − √(1−ᾱ_t)·F, i.e. F predicts
+    v = √ᾱ_t·ε − √(1−ᾱ_t)·x0 (EDM's preconditioning with σ_data = 1 on z-scored features).
+    At small t the skip term carries x_t itself, so x̂0 is near-exact by construction: the
+    x̂0 error that DDIM inversion's first step multiplies by 1/√(1−ᾱ_0) ≈ 40 shrinks by the
+    same factor (spec E.2; issue 26).
+    """
+
+    def __init__(
+        self,
+        decoder: StochasticDecoder,
+        encoder: SemanticEncoder | None = None,
+        parameterization: str = "x0",
+        diffusion_steps: int = 100,
+    ):
         super().__init__()
         if (encoder is None) == decoder.modulated:
             raise ValueError("a modulated decoder needs an encoder and an unmodulated one none")
+        if parameterization not in PARAMETERIZATIONS:
+            raise ValueError(
+                f"unknown parameterization {parameterization!r} (choose x0 or v)"
+            )
         self.encoder, self.decoder = encoder, decoder
+        self.parameterization = parameterization
+        abar = NoiseSchedule.cosine(diffusion_steps).alphas_cumprod
+        # not persistent: derived from the schedule, and older checkpoints have no such keys
+        self.register_buffer("sqrt_abar", torch.tensor(abar**0.5, dtype=torch.float32), False)
+        self.register_buffer(
+            "sqrt_one_minus_abar", torch.tensor((1 - abar) ** 0.5, dtype=torch.float32), False
+        )
 
     def encode(self, x0: torch.Tensor, cond: dict) -> torch.Tensor | None:
         return None if self.encoder is None else self.encoder(x0, cond)
@@ -239,7 +268,13 @@ class MotionAutoencoder(nn.Module):
     def forward(
         self, x_t: torch.Tensor, t: torch.Tensor, cond: dict, z: torch.Tensor | None = None
     ) -> torch.Tensor:
-        return self.decoder(x_t, t, cond, z)
+        out = self.decoder(x_t, t, cond, z)
+        if self.parameterization == "x0":
+            return out
+        shape = (-1,) + (1,) * (x_t.dim() - 1)
+        skip = self.sqrt_abar[t].reshape(shape).to(x_t.dtype)
+        scale = self.sqrt_one_minus_abar[t].reshape(shape).to(x_t.dtype)
+        return skip * x_t - scale * out
 
 
 def build_model(
@@ -261,6 +296,8 @@ def build_model(
     virtual_joints: int = 5,
     encoder_positions: str = "crop",
     recompute_ffn: bool = False,
+    parameterization: str = "x0",
+    diffusion_steps: int = 100,
 ) -> MotionAutoencoder:
     """The model from plain config values (Hydra calls this).
 
@@ -271,6 +308,7 @@ def build_model(
     recompute_ffn: recompute only the FFN's wide hidden layer there (CPU training; bit-identical
     gradients, one more matmul per layer).
     pool / virtual_joints / encoder_positions: see :class:`SemanticEncoder`.
+    parameterization / diffusion_steps: see :class:`MotionAutoencoder`.
     """
     if kind not in ("nmb", "anytop"):
         raise ValueError(f"unknown model kind {kind!r} (choose nmb or anytop)")
@@ -304,4 +342,4 @@ def build_model(
             positions=encoder_positions,
             **common,
         )
-    return MotionAutoencoder(decoder, encoder)
+    return MotionAutoencoder(decoder, encoder, parameterization, diffusion_steps)

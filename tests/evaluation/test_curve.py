@@ -85,3 +85,24 @@ def test_trend_extrapolates_a_falling_power_law_and_only_that():
     flat = {"rows": [{**r, "jerk_median": 40.0} for r in rows], "references": record["references"]}
     assert "not falling" in trend(flat)
     assert trend({"rows": rows[:2], "references": record["references"]}) is None
+
+
+@pytest.mark.parametrize("slope", [-7.7e-17, 7.7e-17, -1e-5])
+def test_trend_of_a_flat_series_holds_whatever_the_last_bits(monkeypatch, slope):
+    """A flat series fits ±1e-16 on some numpy builds; that is flat, not a power law whose
+    extrapolation overflows (the fresh-clone failure of issue 30)."""
+    from nmb_lightning.evaluation import curve
+
+    monkeypatch.setattr(curve, "power_fit", lambda steps, values: (40.0, slope))
+    rows = [{"step": s, "jerk_median": 40.0} for s in (1000, 2500, 5000)]
+    text = curve.trend({"rows": rows, "references": {"gt": {"jerk_median": 3.0}}})
+    assert text.endswith("not falling, so no extrapolation.")
+
+
+def test_trend_of_a_barely_falling_series_says_beyond_instead_of_overflowing():
+    from nmb_lightning.evaluation.curve import trend
+
+    steps = [1000, 2500, 5000, 10000]
+    rows = [{"step": s, "jerk_median": 50 * (s / 1000) ** -0.01} for s in steps]
+    text = trend({"rows": rows, "references": {"gt": {"jerk_median": 3.0}}})
+    assert "∝ steps^-0.01" in text and "lies beyond 1e+12 steps" in text
