@@ -20,6 +20,10 @@ mode: auto               # auto (in_skel when one skeleton, else cross) | in_ske
 sampler: null            # null: ddim for blends, ddpm for retargeting | ddim | ddpm
 inversion: true          # DDIM-invert the inputs for the starting noise (spec E.2, E.5)
 steps: 100               # diffusion steps; fewer = respaced DDIM (faster, see README)
+invert_from: 0           # DDIM inversion starts at this chain index (0: the released code; k >= 1
+                         # starts from sqrt(abar_k) x0, skipping the t=0 call)
+keep_input: false        # inpaint: the pure zones are the input's own frames at every step, so
+                         # only the transition is generated (false: the released code)
 spacing: ddim            # respacing of fewer steps: ddim (every k-th step, the reference) | even
 seed: 0
 repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition

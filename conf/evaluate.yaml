@@ -19,6 +19,10 @@ pairs:
   seed: 42
   limit: null            # at most this many pairs per setting (quick runs)
 steps: 100
+invert_from: 0           # DDIM inversion starts at this chain index (0: the released code; k >= 1
+                         # starts from sqrt(abar_k) x0, skipping the t=0 call)
+keep_input: false        # inpaint: the pure zones are the input's own frames at every step, so
+                         # only the transition is generated (false: the released code)
 spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even
 overlap: 30
 schedule:                # +schedule=linear|ease|ease2|constant

@@ -18,7 +18,13 @@ def blend(cfg: DictConfig) -> dict:
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
     faces = list(cfg.face_joints) if cfg.face_joints else None
-    engine = make_engine(model, cfg.device, cfg.get("spacing", "ddim"))
+    engine = make_engine(
+        model,
+        cfg.device,
+        cfg.get("spacing", "ddim"),
+        int(cfg.get("invert_from", 0)),
+        bool(cfg.get("keep_input", False)),
+    )
     if cfg.get("progress"):  # machine-readable lines for front ends (the Blender add-on)
         engine.progress = lambda stage, k, n: print(f"progress {stage} {k}/{n}", flush=True)
     out = blend_clips(

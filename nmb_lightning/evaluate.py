@@ -89,7 +89,14 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     fid = None
     if cfg.get("fid_ckpt"):
         fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
-    ev = Evaluator(make_engine(model, cfg.device, spacing), cache, ecfg, anytop, fid)
+    ours = make_engine(
+        model,
+        cfg.device,
+        spacing,
+        int(cfg.get("invert_from", 0)),
+        bool(cfg.get("keep_input", False)),
+    )
+    ev = Evaluator(ours, cache, ecfg, anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs
     lists = {}

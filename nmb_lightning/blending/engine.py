@@ -85,13 +85,18 @@ class _Plan:
     generator: torch.Generator
     invert: bool
     inverted: dict[str, torch.Tensor] = field(default_factory=dict)
+    # with keep_input: each inverted clip's states (N+1, T, J, 13), ``ddim_invert_loop``'s
+    states: dict[str, torch.Tensor] = field(default_factory=dict)
 
 
-def inversion_key(sample: dict, sched: NoiseSchedule, spacing: str) -> str:
+def inversion_key(
+    sample: dict, sched: NoiseSchedule, spacing: str, start: int = 0, states: bool = False
+) -> str:
     """What a clip's DDIM inversion depends on, hashed: the normalised clip and every
-    skeleton condition the network reads, and the schedule's steps."""
+    skeleton condition the network reads, the schedule's steps, the chain index it starts
+    at, and whether the entry keeps every state or only the noise."""
     h = hashlib.blake2b(digest_size=16)
-    h.update(f"{sched.num_steps}|{spacing}|{sample['crop_start']}|".encode())
+    h.update(f"{sched.num_steps}|{spacing}|{start}|{states}|{sample['crop_start']}|".encode())
     for name in ("motion", "rest", "names", "mean", "std", "relations", "distances"):
         a = np.ascontiguousarray(sample[name])
         h.update(f"{name}{a.shape}{a.dtype}".encode())
@@ -140,12 +145,22 @@ class BlendEngine:
         max_joints: int = 143,
         device: str | torch.device = "cpu",
         spacing: str = "ddim",
+        invert_from: int = 0,
+        keep_input: bool = False,
     ):
+        """``invert_from`` = k ≥ 1 starts DDIM inversion at chain index k from √ᾱ_k·x0 (0:
+        the released code, from the clean clip). ``keep_input``: the pure zones are not
+        generated but put back at every sampling step as the input's inversion states (motion
+        in-betweening by inpainting), so only the transition is generated and the user's own
+        frames come back unchanged (in-skeleton: both zones; cross: the reference's)."""
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
         self.full = NoiseSchedule.cosine(diffusion_steps)
         self.spacing = spacing  # how fewer steps are chosen (NoiseSchedule.respaced)
+        if invert_from < 0:
+            raise BlendError(f"invert_from must be >= 0, got {invert_from}")
+        self.invert_from, self.keep_input = int(invert_from), bool(keep_input)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
@@ -209,11 +224,20 @@ class BlendEngine:
 
     @torch.no_grad()
     def invert(
-        self, batch: MotionBatch, z: torch.Tensor | None, sched: NoiseSchedule
+        self,
+        batch: MotionBatch,
+        z: torch.Tensor | None,
+        sched: NoiseSchedule,
+        states: list[torch.Tensor] | None = None,
     ) -> torch.Tensor:
-        """DDIM inversion of each clip on its own skeleton with its own code (spec E.2)."""
-        model = self._denoiser(batch, z, "inversion", sched.num_steps)
-        return ddim_invert_loop(model, batch.motion, sched)
+        """DDIM inversion of each clip on its own skeleton with its own code (spec E.2), from
+        chain index :attr:`invert_from`; ``states`` receives every state (see
+        :func:`ddim_invert_loop`)."""
+        start = self.invert_from
+        if start >= sched.num_steps:
+            raise BlendError(f"invert_from={start} is past the last of the {sched.num_steps} steps")
+        model = self._denoiser(batch, z, "inversion", sched.num_steps - start)
+        return ddim_invert_loop(model, batch.motion, sched, start, states)
 
     @torch.no_grad()
     def sample(
@@ -225,11 +249,13 @@ class BlendEngine:
         sampler: str,
         generator: torch.Generator | None = None,
         noise=None,
+        project=None,
     ) -> torch.Tensor:
-        """``noise(x)``: a DDPM chain's per-step noise (default: ``generator``'s draws)."""
+        """``noise(x)``: a DDPM chain's per-step noise (default: ``generator``'s draws);
+        ``project(i, x)``: DDIM's state rewritten after step i (see ``ddim_sample_loop``)."""
         model = self._denoiser(batch, z, "sampling", sched.num_steps)
         if sampler == "ddim":
-            return ddim_sample_loop(model, x_T, sched)
+            return ddim_sample_loop(model, x_T, sched, project=project)
         return ddpm_sample_loop(model, x_T, sched, generator, noise)
 
     # --- the whole blend ---------------------------------------------------------------------
@@ -306,7 +332,11 @@ class BlendEngine:
         batch = self.batch(samples)
         x_T = _stack_padded(starts, batch.motion.shape[1:])
         z = None if z_all is None else _stack_padded(codes, (x_T.shape[1] + 1, codes[0].shape[-1]))
-        x0 = self.sample(batch, z, x_T, sched, plans[0].sampler, noise=self._chain_noise(plans))
+        keep = self.keep_input and any(p.states for p in plans)
+        project = self._projector(plans, x_T) if keep else None
+        x0 = self.sample(
+            batch, z, x_T, sched, plans[0].sampler, noise=self._chain_noise(plans), project=project
+        )
         timings["sampling"] = time.perf_counter() - t0
 
         results, row = [], 0
@@ -342,7 +372,8 @@ class BlendEngine:
         subjects = [getattr(p.job, role) for p, role, _ in todo]
         samples = [s.sample() for s in subjects]
         cache = self.inversions
-        keys = [inversion_key(x, sched, self.spacing) for x in samples]
+        keep = self.keep_input
+        keys = [inversion_key(x, sched, self.spacing, self.invert_from, keep) for x in samples]
         got: dict[str, torch.Tensor] = {}
         first: dict[str, int] = {}  # key -> the todo entry that inverts it
         for i, key in enumerate(keys):
@@ -360,14 +391,18 @@ class BlendEngine:
             z_inv = None
             if z_all is not None:
                 z_inv = z_all[[todo[i][2] for i in rows], : clips.motion.shape[1] + 1]
-            noise = self.invert(clips, z_inv, sched)
+            states: list[torch.Tensor] | None = [] if keep else None
+            noise = self.invert(clips, z_inv, sched, states)
+            every = torch.stack(states, 0) if keep else noise[None]  # (S, B, T, J, 13)
             for r, i in enumerate(rows):
                 s = subjects[i]
-                got[keys[i]] = noise[r, : s.n_frames, : s.character.n_joints]
+                got[keys[i]] = every[:, r, : s.n_frames, : s.character.n_joints]
                 if cache is not None:
                     cache.put(keys[i], got[keys[i]])
         for (p, role, _), key in zip(todo, keys, strict=True):
-            p.inverted[role] = got[key]
+            p.inverted[role] = got[key][-1]
+            if keep:
+                p.states[role] = got[key]
 
     def _plan(self, job: BlendJob) -> _Plan:
         """The checks and the timeline of one job (errors name its inputs)."""
@@ -433,6 +468,37 @@ class BlendEngine:
         z = z_ref + a * (z_tgt - z_ref)
         z[0] = z_pair[0, 0]
         return z[None]
+
+    def _projector(self, plans: list[_Plan], x_T: torch.Tensor):
+        """``project(i, x)`` for DDIM sampling that keeps the inputs' pure zones: after step
+        i, those frames become the input's inversion state of level ᾱ_{i-1} (the clean input
+        after the last step); the transition is left to the model. Rows follow ``x_T``'s."""
+        known = torch.zeros((self._n_states(plans), *x_T.shape), dtype=x_T.dtype)
+        mask = torch.zeros(x_T.shape[:2], dtype=torch.bool)
+        row = 0
+        for p in plans:
+            tl, reps = p.timeline, p.job.repetitions
+            s, e = tl.transition
+            for role, (lo, hi, off) in (("ref", (0, s, 0)), ("tgt", (e, tl.n_out, tl.tgt_s))):
+                if role not in p.states or hi <= lo:
+                    continue
+                st = p.states[role]  # (N+1, T_clip, J, 13)
+                clean = st[0]
+                zone = torch.cat([clean[None], st[:-1]], 0)[:, lo - off : hi - off]
+                n_j = zone.shape[2]
+                known[:, row : row + reps, lo:hi, :n_j] = zone[:, None].cpu()
+                mask[row : row + reps, lo:hi] = True
+            row += reps
+        known, mask = known.to(x_T.device), mask.to(x_T.device)[..., None, None]
+
+        def project(i: int, x: torch.Tensor) -> torch.Tensor:
+            return torch.where(mask, known[i], x)
+
+        return project
+
+    @staticmethod
+    def _n_states(plans: list[_Plan]) -> int:
+        return max(len(st) for p in plans for st in p.states.values())
 
     def _aligned_noise(
         self, x_T: torch.Tensor, inv: dict, tl: Timeline, alpha: np.ndarray

@@ -43,7 +43,14 @@ class BlendOutputs:
         )
 
 
-def make_engine(model: LoadedModel, device: str = "cpu", spacing: str = "ddim") -> BlendEngine:
+def make_engine(
+    model: LoadedModel,
+    device: str = "cpu",
+    spacing: str = "ddim",
+    invert_from: int = 0,
+    keep_input: bool = False,
+) -> BlendEngine:
+    """The engine of a loaded model; ``invert_from`` / ``keep_input``: see :class:`BlendEngine`."""
     c = model.config
     return BlendEngine(
         model.net,
@@ -53,6 +60,8 @@ def make_engine(model: LoadedModel, device: str = "cpu", spacing: str = "ddim") 
         max_joints=c.max_joints,
         device=device,
         spacing=spacing,
+        invert_from=invert_from,
+        keep_input=keep_input,
     )
 
 

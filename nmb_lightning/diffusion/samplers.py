@@ -80,25 +80,52 @@ def _randn(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
     return torch.randn(x.shape, generator=generator, device=dev, dtype=x.dtype).to(x.device)
 
 
+Project = Callable[[int, torch.Tensor], torch.Tensor]
+
+
 def ddim_sample_loop(
     model: Model,
     x_T: torch.Tensor,
     sched: NoiseSchedule,
     eta: float = 0.0,
     generator: torch.Generator | None = None,
+    project: Project | None = None,
 ) -> torch.Tensor:
+    """``project(i, x)``, when given, rewrites the state after the step at chain index i
+    (e.g. known frames put back, as inpainting does); i = 0 is the final, clean output."""
     x = x_T
     for i in reversed(range(sched.num_steps)):
         x0_hat = model(x, _t(sched, i, x))
         noise = _randn(x, generator) if eta > 0 else None
         x = ddim_step(x, x0_hat, sched, i, eta, noise)
+        if project is not None:
+            x = project(i, x)
     return x
 
 
-def ddim_invert_loop(model: Model, x0: torch.Tensor, sched: NoiseSchedule) -> torch.Tensor:
-    x = x0
-    for i in range(sched.num_steps):
+def ddim_invert_loop(
+    model: Model,
+    x0: torch.Tensor,
+    sched: NoiseSchedule,
+    start: int = 0,
+    states: list[torch.Tensor] | None = None,
+) -> torch.Tensor:
+    """x0 → its DDIM noise. ``start`` = k > 0 begins at chain index k from x_k = √ᾱ_k·x0,
+    skipping the k calls below it (the t = 0 call divides the x̂0 error by √(1−ᾱ_0) ≈ 0.025).
+    ``states``, when given, receives the input of every step i (level ᾱ_i, N of them; below
+    ``start`` they are √ᾱ_i·x0, x0 itself at i = 0), then the final noise."""
+    if not 0 <= start < sched.num_steps:
+        raise ValueError(f"inversion start must be in [0, {sched.num_steps}), got {start}")
+    a = sched.alphas_cumprod
+    if states is not None and start > 0:
+        states += [x0] + [float(np.sqrt(a[i])) * x0 for i in range(1, start)]
+    x = x0 if start == 0 else float(np.sqrt(a[start])) * x0
+    for i in range(start, sched.num_steps):
+        if states is not None:
+            states.append(x)
         x = ddim_invert_step(x, model(x, _t(sched, i, x)), sched, i)
+    if states is not None:
+        states.append(x)
     return x
 
 

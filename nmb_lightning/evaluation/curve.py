@@ -217,8 +217,10 @@ def trend(record: dict, key: str = "jerk_median", factor: float = 2.0) -> str | 
         return text + "; not falling, so no extrapolation."
     log_need = (math.log(goal) - math.log(a)) / b
     if log_need > math.log(MAX_EXTRAPOLATED_STEPS):
-        return text + f"; {factor:g}× the ground-truth windows' ({goal:.1f}) lies beyond " + (
-            f"{MAX_EXTRAPOLATED_STEPS:.0e} steps on this trend (an extrapolation)."
+        return (
+            text
+            + f"; {factor:g}× the ground-truth windows' ({goal:.1f}) lies beyond "
+            + (f"{MAX_EXTRAPOLATED_STEPS:.0e} steps on this trend (an extrapolation).")
         )
     need = math.exp(log_need)
     return (

@@ -14,7 +14,10 @@ For in-skeleton pairs blended with DDIM inversion (the paper's setting):
   the reference (canonical units): how well inversion + sampling give the input back;
 - ``jitter``: RMS second difference of root-relative joint positions per frame (canonical
   units) of the output's transition, and ``jitter_ratio`` = that over the same figure of the
-  two input clips (1: as smooth as real motion).
+  two input clips (1: as smooth as real motion);
+- ``pure_jerk_ratio``: jerk (mean ‖Δ³‖ of root-relative positions) of the output's two pure
+  zones over the same frames of the inputs, averaged: whether the round trip (invert, then
+  sample) itself shakes (1: the input's own motion).
 
 ``python -m nmb_lightning.evaluation.diagnostics CKPT [CKPT ...] [--steps 20] [--pairs 8]``
 prints one row per checkpoint (a learning curve when given a run's step checkpoints).
@@ -33,6 +36,7 @@ import torch
 from ..blending.engine import BlendEngine
 from ..blending.subjects import Subject, cached_subject
 from ..data.cache import MotionCache
+from ..metrics.functional import jerk
 from ..motion import positions_from_features
 
 FIELDS = (
@@ -42,6 +46,7 @@ FIELDS = (
     "pure_ref_error",
     "jitter",
     "jitter_ratio",
+    "pure_jerk_ratio",
 )
 
 
@@ -77,6 +82,9 @@ def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, s
     rr_ref = ref_pos[:s] - ref_pos[:s, :1] * np.array([1.0, 0.0, 1.0])
     real = np.mean([jitter(positions_from_features(x.features)) for x in (ref, tgt)])
     shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
+    tgt_pos = positions_from_features(tgt.features)
+    zones = [(out[:s], ref_pos[:s]), (out[e:], tgt_pos[e - res.timeline.tgt_s :])]
+    pure = [_rr_jerk(o) / _rr_jerk(x) for o, x in zones if len(o) >= 4 and _rr_jerk(x) > 0]
     return {
         "t0_error": t0_error(engine, [ref, tgt]),
         "t0_error_zero_input": t0_error(engine, [ref, tgt], zero_input=True),
@@ -84,7 +92,12 @@ def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, s
         "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
         "jitter": shake,
         "jitter_ratio": shake / real if real > 0 else float("nan"),
+        "pure_jerk_ratio": float(np.mean(pure)) if pure else float("nan"),
     }
+
+
+def _rr_jerk(positions: np.ndarray) -> float:
+    return jerk((positions - positions[:, :1]).reshape(len(positions), -1))
 
 
 def diagnose(
@@ -104,9 +117,16 @@ def diagnose(
 
 
 def diagnose_checkpoint(
-    ckpt: Path, steps: int = 20, n_pairs: int = 8, cache_dir: str | None = None, seed: int = 0
+    ckpt: Path,
+    steps: int = 20,
+    n_pairs: int = 8,
+    cache_dir: str | None = None,
+    seed: int = 0,
+    invert_from: int = 0,
+    keep_input: bool = False,
 ) -> dict:
-    """:func:`diagnose` on a checkpoint's first ``n_pairs`` in-skeleton walk→run pairs."""
+    """:func:`diagnose` on a checkpoint's first ``n_pairs`` in-skeleton walk→run pairs, with
+    the engine's inference options (:class:`~nmb_lightning.blending.engine.BlendEngine`)."""
     from ..blending import load_checkpoint, make_engine
     from .pairs import make_pairs
 
@@ -115,7 +135,8 @@ def diagnose_checkpoint(
     pairs = make_pairs(cache, "in_skel", "walk_run")[:n_pairs]
     if not pairs:
         raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
-    return diagnose(make_engine(model), cache, pairs, steps, seed)
+    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input)
+    return diagnose(engine, cache, pairs, steps, seed)
 
 
 def render(record: dict) -> str:
@@ -128,15 +149,17 @@ def render(record: dict) -> str:
 def format_rows(named: list[tuple[str, dict]]) -> str:
     lines = [
         "| checkpoint | pairs | t=0 error | t=0 error, input zeroed | inverted noise std | "
-        "pure-ref error | jitter | jitter ratio |",
-        "|---|---|---|---|---|---|---|---|",
+        "pure-ref error | jitter | jitter ratio | pure-zone jerk ratio |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in named:
-        zeroed = d.get("t0_error_zero_input")  # absent from records before the field existed
+        # fields absent from records written before they existed: "–"
+        zeroed, pure = d.get("t0_error_zero_input"), d.get("pure_jerk_ratio")
         lines.append(
             f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | "
             f"{'–' if zeroed is None else f'{zeroed:.3f}'} | {d['noise_std']:.2f} | "
-            f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} |"
+            f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} | "
+            f"{'–' if pure is None else f'{pure:.1f}'} |"
         )
     return "\n".join(lines)
 
@@ -150,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pairs", type=int, default=8, help="in-skeleton pairs (walk→run)")
     parser.add_argument("--cache-dir", default=None, help="default: the training cache")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--invert-from", type=int, default=0, help="inversion's first index")
+    parser.add_argument("--keep-input", action="store_true", help="inpaint the pure zones")
     parser.add_argument("--out", type=Path, default=None, help="also write the JSON record")
     args = parser.parse_args(argv)
     named = []
@@ -158,7 +183,15 @@ def main(argv: list[str] | None = None) -> int:
             named.append(
                 (
                     str(ckpt),
-                    diagnose_checkpoint(ckpt, args.steps, args.pairs, args.cache_dir, args.seed),
+                    diagnose_checkpoint(
+                        ckpt,
+                        args.steps,
+                        args.pairs,
+                        args.cache_dir,
+                        args.seed,
+                        args.invert_from,
+                        args.keep_input,
+                    ),
                 )
             )
     except (FileNotFoundError, ValueError) as exc:

@@ -250,9 +250,7 @@ class MotionAutoencoder(nn.Module):
         if (encoder is None) == decoder.modulated:
             raise ValueError("a modulated decoder needs an encoder and an unmodulated one none")
         if parameterization not in PARAMETERIZATIONS:
-            raise ValueError(
-                f"unknown parameterization {parameterization!r} (choose x0 or v)"
-            )
+            raise ValueError(f"unknown parameterization {parameterization!r} (choose x0 or v)")
         self.encoder, self.decoder = encoder, decoder
         self.parameterization = parameterization
         abar = NoiseSchedule.cosine(diffusion_steps).alphas_cumprod
