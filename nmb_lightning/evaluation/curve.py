@@ -39,6 +39,7 @@ COLUMNS = (
     ("noise_std", "inverted noise std", "{:.1f}"),
     ("pure_ref_error", "pure-ref error", "{:.3f}"),
     ("jitter_ratio", "jitter ratio", "{:.1f}"),
+    ("pure_jerk_ratio", "pure-zone jerk ratio", "{:.1f}"),
 )
 
 
@@ -59,10 +60,25 @@ def val_losses(run_dir: Path) -> dict[int, float]:
     return dict(logged_metrics(run_dir).get("val/loss", []))
 
 
-def _nearest(values: dict[int, float], step: int) -> float:
-    if not values:
-        return float("nan")
-    return values[min(values, key=lambda s: (abs(s - step), s))]
+def _at_step(values: dict[int, float], step: int) -> float:
+    """The value logged for the checkpoint of ``step`` (Lightning logs a validation after
+    step k's update as k − 1); NaN when none was, never a neighbour's (issue 29)."""
+    for s in (step, step - 1):
+        if s in values:
+            return values[s]
+    return float("nan")
+
+
+def inference_options(overrides: list[str]) -> dict:
+    """``invert_from`` / ``keep_input`` of evaluate overrides, for the diagnostics too."""
+    opts = {}
+    for o in overrides:
+        key, _, value = o.partition("=")
+        if key == "invert_from":
+            opts["invert_from"] = int(value)
+        elif key == "keep_input":
+            opts["keep_input"] = value.strip().lower() in ("true", "1", "yes")
+    return opts
 
 
 def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: list[str]) -> dict:
@@ -136,12 +152,12 @@ def curve(
         summary = summarise(
             run_evaluation(ckpt, out / f"step_{step:07d}", steps, fid_ckpt, extra or [])
         )
-        diag = diagnose_checkpoint(ckpt, steps, diag_pairs)
+        diag = diagnose_checkpoint(ckpt, steps, diag_pairs, **inference_options(extra or []))
         rows.append(
             {
                 "step": step,
                 "fraction": step / max_steps,
-                "val_loss": _nearest(losses, step),
+                "val_loss": _at_step(losses, step),
                 "checkpoint": str(ckpt),
                 **summary["ours_ddim"],
                 **{
@@ -152,6 +168,7 @@ def curve(
                         "noise_std",
                         "pure_ref_error",
                         "jitter_ratio",
+                        "pure_jerk_ratio",
                     )
                 },
                 "diagnostic_pairs": diag["pairs"],
