@@ -27,9 +27,7 @@ def walk_run(tiny_model):
     return _subject(tiny_model, "Wolf/Wolf___Walk_0"), _subject(tiny_model, "Wolf/Wolf___Run_0")
 
 
-def test_keep_input_gives_the_users_frames_back_and_generates_the_transition(
-    tiny_model, walk_run
-):
+def test_keep_input_gives_the_users_frames_back_and_generates_the_transition(tiny_model, walk_run):
     ref, tgt = walk_run
     plain = make_engine(tiny_model).blend(ref, tgt, overlap=20, steps=5)
     kept = make_engine(tiny_model, keep_input=True).blend(ref, tgt, overlap=20, steps=5)
@@ -63,8 +61,8 @@ def test_invert_from_skips_the_calls_below_it(tiny_model, walk_run):
     calls = {}
     for k in (0, 2):
         engine = make_engine(tiny_model, invert_from=k)
-        seen = []
-        engine.progress = lambda stage, i, n: seen.append((stage, n))
+        seen: list[tuple[str, int]] = []
+        engine.progress = lambda stage, i, n, seen=seen: seen.append((stage, n))
         res = engine.blend(ref, tgt, overlap=20, steps=5)
         calls[k] = {n for stage, n in seen if stage == "inversion"}
         assert res.inverted["ref"].shape == ref.features.shape
