@@ -6,3 +6,8 @@ model_checkpoint:
   every_n_train_steps: 1000
   save_top_k: -1
   save_last: true
+blend_preview:             # after each validation, one pair's blend strip (PNG; wandb media)
+  _target_: nmb_lightning.evaluation.preview.BlendPreview
+  dirpath: ${paths.output_dir}/previews
+  steps: 10
+  every: 1

@@ -10,6 +10,7 @@ import torch
 from ..data.cache import CacheError, MotionCache, open_cache
 from ..model import MotionAutoencoder, build_model
 from ..model.inference_config import InferenceConfig
+from ..pretrained import PretrainedError, is_pretrained, path_of
 
 
 class CheckpointError(ValueError):
@@ -35,6 +36,8 @@ class LoadedModel:
         it was. None when that is gone and the checkpoint can do without it (it carries its
         characters' statistics); ``required`` (cached clips, evaluation) makes that an error."""
         where = override or self.config.cache_dir
+        if where is None and self.config.source.get("zoo_seed") is not None:
+            where = _zoo_cache(int(self.config.source["zoo_seed"]), self.config.embedder)
         if where is not None and (override or Path(where).exists()):
             try:
                 return open_cache(Path(where).expanduser())
@@ -51,6 +54,16 @@ class LoadedModel:
                 "dataset>" + ("" if required else " or BVH files")
             )
         return None
+
+
+def _zoo_cache(seed: int, embedder: str) -> Path:
+    """The procedural zoo's cache in the user's data folder, generated and preprocessed on
+    first use as training does (a shipped zoo model then blends cached zoo clips at once)."""
+    from ..data.datamodule import MotionDataModule
+
+    dm = MotionDataModule(raw_dir="zoo", zoo_seed=seed, embedder=embedder)
+    dm.prepare_data()
+    return dm.cache_dir
 
 
 def _config_from_run(path: Path) -> dict:
@@ -89,7 +102,13 @@ def _config_from_run(path: Path) -> dict:
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> LoadedModel:
-    """The network of ``path`` with its weights (EMA weights where the run averaged them)."""
+    """The network of ``path`` with its weights (EMA weights where the run averaged them);
+    ``pretrained:<name>`` is a model shipped in the package (:mod:`nmb_lightning.pretrained`)."""
+    if is_pretrained(path):
+        try:
+            path = path_of(path)
+        except PretrainedError as exc:
+            raise CheckpointError(str(exc)) from None
     path = Path(path).expanduser()
     if not path.is_file():
         raise CheckpointError(

@@ -137,7 +137,7 @@ def blend_strip(
     the model is not run again). Returns the picture and the evaluation's step count."""
     from PIL import Image, ImageDraw
 
-    from ..viz.stick import Panel, render_frames
+    from ..viz.stick import transition_stills
 
     rows, steps = [], None
     for g in groups:
@@ -148,8 +148,7 @@ def blend_strip(
             pos, parents, (s, e) = z["positions"], z["parents"], z["transition"].tolist()
             ref, tgt = z["pair"].tolist()
             steps = int(z["steps"])
-        picks = np.linspace(max(s - 10, 0), min(e + 10, len(pos) - 1), frames).round().astype(int)
-        stills = render_frames([Panel(pos[picks], parents)], size=size)
+        stills, picks = transition_stills(pos, parents, (s, e), frames, size)
         rows.append((f"{g.label}: {ref} -> {tgt}", stills, picks))
     if not rows:
         return None, None

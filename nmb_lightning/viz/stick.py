@@ -108,6 +108,21 @@ def render_frames(
     return frames
 
 
+def transition_stills(
+    positions: np.ndarray,
+    parents: np.ndarray,
+    transition: tuple[int, int],
+    frames: int = 6,
+    size: int = 200,
+) -> tuple[list[Image.Image], np.ndarray]:
+    """``frames`` stills spread over a blend's transition and 10 frames either side, and the
+    frame indices they show (one shared scale)."""
+    s, e = transition
+    picks = np.linspace(max(s - 10, 0), min(e + 10, len(positions) - 1), frames)
+    picks = picks.round().astype(int)
+    return render_frames([Panel(positions[picks], parents)], size=size), picks
+
+
 def save_animation(
     panels: list[Panel],
     path: str | Path,

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from PIL import Image
 import torch
 
 from nmb_lightning.data.preprocess import preprocess
@@ -187,12 +188,18 @@ def test_wandb_offline_run(cache, tmp_path):
         "logger=wandb",
         "trainer.max_steps=3",
         "trainer.log_every_n_steps=1",
-        "trainer.val_check_interval=1000",
+        "trainer.val_check_interval=3",
     )
     offline = list((run / "wandb").glob("offline-run-*"))
     assert offline, list(run.rglob("*"))[:20]
     assert list(offline[0].glob("*.wandb"))
     assert (run / "csv" / "metrics.csv").exists()
+    # the validation's blend strip: in the run folder and in wandb's media panel
+    strip = run / "previews" / "step0000003.png"
+    assert Image.open(strip).size[0] == 8 * 160
+    media = list(offline[0].glob("files/media/images/val/blend_preview_*.png"))
+    previews = sorted((run / "previews").glob("*.png"))
+    assert len(media) == len(previews) >= 1 and min(m.stat().st_size for m in media) > 1000
 
 
 def test_user_error_is_one_line(tmp_path):

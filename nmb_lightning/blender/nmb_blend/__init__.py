@@ -99,7 +99,13 @@ class NMBSettings(bpy.types.PropertyGroup):
         "shoulder bone names, comma-separated (they define the facing direction)",
         default="",
     )
-    checkpoint: StringProperty(name="Checkpoint", subtype="FILE_PATH", default="")
+    checkpoint: StringProperty(
+        name="Checkpoint",
+        subtype="FILE_PATH",
+        description="A training checkpoint, or pretrained:zoo for the model shipped with "
+        "nmb_lightning",
+        default="pretrained:zoo",
+    )
     overlap: IntProperty(name="Overlap", default=30, min=1, description="Transition frames")
     schedule: EnumProperty(
         name="Schedule",
@@ -414,10 +420,11 @@ class NMB_OT_blend(bpy.types.Operator):
     def _prepare(self, context) -> str | None:
         st = context.scene.nmb
         python = _python(context)
-        ckpt = bpy.path.abspath(st.checkpoint)
+        shipped = st.checkpoint.startswith("pretrained:")
+        ckpt = st.checkpoint if shipped else bpy.path.abspath(st.checkpoint)
         if not python or not os.path.isfile(python):
             return "set the add-on's Python (Preferences > Add-ons > NMB) to your venv's python"
-        if not ckpt or not os.path.isfile(ckpt):
+        if not shipped and (not ckpt or not os.path.isfile(ckpt)):
             return f"checkpoint not found: {ckpt or '(none set)'}"
         if st.ref_armature is None or st.ref_armature.type != "ARMATURE":
             return "choose the reference armature"
