@@ -15,9 +15,7 @@ from nmb_lightning.blending import CheckpointError, blend_clips, load_checkpoint
 FAST = dict(steps=3, gif=False, overlap=20)
 
 
-def test_an_exported_model_is_small_weights_only_and_blends_as_its_checkpoint(
-    tiny_run, tmp_path
-):
+def test_an_exported_model_is_small_weights_only_and_blends_as_its_checkpoint(tiny_run, tmp_path):
     out = pretrained.export_weights(tiny_run["ckpt"], tmp_path / "m.pt", {"note": "tiny"})
     payload = torch.load(out, weights_only=True)
     assert set(payload) == {"state_dict", "nmb", "record", "global_step"}
