@@ -85,7 +85,7 @@ def test_wheel_installs_trains_and_blends_from_an_empty_folder(tmp_path):
         [
             py,
             "-c",
-            "import nmb_lightning, nmb_lightning.cli as c; "
+            "import nmb_lightning, nmb_lightning.commands.common as c; "
             "print(nmb_lightning.__file__); print(c.CONFIG_DIR)",
         ],
         empty,

@@ -33,8 +33,8 @@ SKIP = ("blender/nmb_blend", "conf", "sweep_configs")
 def room_of(module: str) -> str:
     """``nmb_lightning.a.b`` -> ``a``; the top-level command modules are the commands room."""
     parts = module.split(".")
-    if len(parts) == 1:
-        return "commands"  # nmb_lightning itself (its __init__ re-exports nothing heavy)
+    if module in ("nmb_lightning", "nmb_lightning.__version__"):
+        return "utils"  # the package's root holds its version only
     name = parts[1]
     return name if name in FLOOR else "commands"
 

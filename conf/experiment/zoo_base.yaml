@@ -6,7 +6,7 @@
 # the blend metrics beyond their noise there and are left out.
 # About 50 minutes on a 2-core laptop CPU (0.57 s a step measured; 10k steps would take ~95):
 #   python -m nmb_lightning.train experiment=zoo_base
-#   python -m nmb_lightning.evaluation.curve <run dir> --fractions 0.1,0.25,0.5,1
+#   python -m nmb_lightning.commands.curve <run dir> --fractions 0.1,0.25,0.5,1
 validate_first: true
 data:
   batch_size: 8

@@ -1,4 +1,4 @@
-"""``python -m nmb_lightning.blender.addon build``: the Blender add-on as an installable zip.
+"""``python -m nmb_lightning.commands.addon build``: the Blender add-on as an installable zip.
 
 The add-on's source is the folder ``nmb_blend/`` beside this module (Blender's Python only; it
 calls our command line in a subprocess of the venv named in its preferences). Install the zip
@@ -8,8 +8,6 @@ with Edit ▸ Preferences ▸ Add-ons ▸ Install…, or ``blender --command ext
 
 from __future__ import annotations
 
-import argparse
-import sys
 import zipfile
 from importlib import resources
 from pathlib import Path
@@ -40,18 +38,3 @@ def build(out: Path = DEFAULT_OUT) -> Path:
             z.writestr(info, data)
     tmp.replace(out)
     return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m nmb_lightning.blender.addon")
-    sub = parser.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="write the add-on zip")
-    b.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"default {DEFAULT_OUT}")
-    args = parser.parse_args(argv)
-    path = build(args.out)
-    print(f"wrote {path} (install: Blender > Edit > Preferences > Add-ons > Install...)")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -320,7 +320,7 @@ class BlendEngine:
             n_j, reps = ref.character.n_joints, p.job.repetitions
             if z_all is not None:
                 codes.append(
-                    self._mixed_codes(
+                    self.mixed_codes(
                         z_all[2 * k : 2 * k + 2], tl, p.alpha, ref.n_frames, tgt.n_frames
                     ).expand(reps, -1, -1)
                 )
@@ -452,7 +452,7 @@ class BlendEngine:
 
         return draw
 
-    def _mixed_codes(
+    def mixed_codes(
         self, z_pair: torch.Tensor, tl: Timeline, alpha: np.ndarray, n_ref: int, n_tgt: int
     ) -> torch.Tensor:
         """Semantic LERP on the output timeline (spec E.4); slot 0 keeps the ref rest code."""

@@ -1,6 +1,6 @@
 """A run's learning curve in blend terms: the metrics and jitter diagnostics per checkpoint.
 
-``python -m nmb_lightning.evaluation.curve RUN_DIR [--steps 20] [--out DIR]``
+``python -m nmb_lightning.commands.curve RUN_DIR [--steps 20] [--out DIR]``
 
 For every step checkpoint of ``RUN_DIR/checkpoints`` (``step*.ckpt``): the in-skeleton walk→run
 protocol (ours with DDIM inversion, the NLA crossfade and the ground-truth windows as reference
@@ -14,14 +14,12 @@ again) and ``curve.png`` the plot, with the run's validation loss beside.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+import torch
 
 #: (key, header, format) of each column of the table, in order
 COLUMNS = (
@@ -55,7 +53,7 @@ def step_checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
 
 def val_losses(run_dir: Path) -> dict[int, float]:
     """step -> val/loss of the run's CSV log (empty when there is none)."""
-    from ..report.collect import logged_metrics
+    from ..utils.runs import logged_metrics
 
     return dict(logged_metrics(run_dir).get("val/loss", []))
 
@@ -82,33 +80,35 @@ def inference_options(overrides: list[str]) -> dict:
 
 
 def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: list[str]) -> dict:
-    """The in-skeleton walk→run protocol of ``ckpt`` into ``out`` (kept if already there)."""
+    """The in-skeleton walk→run protocol of ``ckpt`` into ``out`` (kept if already there), in
+    this process; ``extra``: evaluate overrides (``key=value``)."""
+    from omegaconf import OmegaConf
+
+    from .runner import evaluate, evaluation_config
+
     record = out / "metrics.json"
     if not record.exists():
-        cmd = [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluate",
-            f"ckpt_path={ckpt}",
-            f"fid_ckpt={fid_ckpt}",
-            "settings=[in_skel]",
-            "methods=[ours_ddim,nla_euler,gt]",
-            f"steps={steps}",
-            "pairs.category=walk_run",
-            "probes=false",
-            f"hydra.run.dir={out}",
-            *extra,
-        ]
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0 or not record.exists():
-            tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
-            raise RuntimeError(f"{ckpt}: evaluation failed: {tail[0]}")
+        cfg = evaluation_config(
+            OmegaConf.from_dotlist(list(extra)),
+            ckpt_path=str(ckpt),
+            fid_ckpt=str(fid_ckpt),
+            settings=["in_skel"],
+            methods=["ours_ddim", "nla_euler", "gt"],
+            steps=steps,
+            pairs={"category": "walk_run"},
+            probes=False,
+            out_dir=str(out),
+        )
+        if cfg.get("threads"):
+            torch.set_num_threads(int(cfg.threads))
+        out.mkdir(parents=True, exist_ok=True)
+        evaluate(cfg)
     return json.loads(record.read_text())
 
 
 def summarise(record: dict) -> dict[str, dict]:
     """method -> the curve's figures of one evaluation record."""
-    from ..evaluate import flat_metrics
+    from .runner import flat_metrics
 
     flat = flat_metrics(record)
     out = {}
@@ -321,41 +321,3 @@ def write(record: dict, out: Path, run_dir: Path | None = None) -> None:
     atomic_write_text(out / "curve.json", json.dumps(record, indent=1) + "\n")
     atomic_write_text(out / "curve.md", render(record) + "\n")
     plot(record, out / "curve.png", run_dir)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from ..sweeps.jobs import provenance
-
-    ap = argparse.ArgumentParser(
-        prog="python -m nmb_lightning.evaluation.curve", description=__doc__
-    )
-    ap.add_argument("run_dir", type=Path, help="a training run folder (with checkpoints/)")
-    ap.add_argument("--steps", type=int, default=20, help="DDIM steps (default 20)")
-    ap.add_argument("--diag-pairs", type=int, default=8, help="pairs for the diagnostics")
-    ap.add_argument("--fid-ckpt", type=Path, default=None, help="FID encoder (default: last)")
-    ap.add_argument("--out", type=Path, default=None, help="default: RUN_DIR/curve")
-    ap.add_argument(
-        "--fractions",
-        default=None,
-        help="only the checkpoints nearest these fractions of the run, e.g. 0.1,0.25,0.5,1",
-    )
-    ap.add_argument("overrides", nargs="*", help="extra evaluate overrides, e.g. threads=1")
-    args = ap.parse_intermixed_args(argv)
-    out = args.out or args.run_dir / "curve"
-    try:
-        fractions = [float(f) for f in args.fractions.split(",")] if args.fractions else None
-        record = curve(
-            args.run_dir, out, args.steps, args.diag_pairs, args.fid_ckpt, args.overrides, fractions
-        )
-    except (FileNotFoundError, ValueError, RuntimeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    record["_provenance"] = provenance("nmb_lightning.evaluation.curve", argv)
-    write(record, out, args.run_dir)
-    print(render(record))
-    print(f"wrote {out / 'curve.md'}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -19,15 +19,12 @@ For in-skeleton pairs blended with DDIM inversion (the paper's setting):
   zones over the same frames of the inputs, averaged: whether the round trip (invert, then
   sample) itself shakes (1: the input's own motion).
 
-``python -m nmb_lightning.evaluation.diagnostics CKPT [CKPT ...] [--steps 20] [--pairs 8]``
+``python -m nmb_lightning.commands.diagnostics CKPT [CKPT ...] [--steps 20] [--pairs 8]``
 prints one row per checkpoint (a learning curve when given a run's step checkpoints).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -162,52 +159,3 @@ def format_rows(named: list[tuple[str, dict]]) -> str:
             f"{'–' if pure is None else f'{pure:.1f}'} |"
         )
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from ..utils.fs import atomic_write_text
-
-    parser = argparse.ArgumentParser(prog="python -m nmb_lightning.evaluation.diagnostics")
-    parser.add_argument("checkpoints", nargs="+", type=Path)
-    parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--pairs", type=int, default=8, help="in-skeleton pairs (walk→run)")
-    parser.add_argument("--cache-dir", default=None, help="default: the training cache")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--invert-from", type=int, default=0, help="inversion's first index")
-    parser.add_argument("--keep-input", action="store_true", help="inpaint the pure zones")
-    parser.add_argument("--out", type=Path, default=None, help="also write the JSON record")
-    args = parser.parse_args(argv)
-    named = []
-    try:
-        for ckpt in args.checkpoints:
-            named.append(
-                (
-                    str(ckpt),
-                    diagnose_checkpoint(
-                        ckpt,
-                        args.steps,
-                        args.pairs,
-                        args.cache_dir,
-                        args.seed,
-                        args.invert_from,
-                        args.keep_input,
-                    ),
-                )
-            )
-    except (FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(format_rows(named))
-    if args.out:
-        from ..sweeps.jobs import provenance
-
-        record = {
-            "_provenance": provenance("nmb_lightning.evaluation.diagnostics", argv),
-            **dict(named),
-        }
-        atomic_write_text(args.out, json.dumps(record, indent=1) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -277,74 +277,6 @@ def retarget(
     return feats, tgt_data, pairs
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m nmb_lightning.evaluation.m2m --cache C --source Char/stem --target Char``"""
-    import argparse
-    import time
-
-    from ..blending.export import features_to_motion, write_outputs
-    from ..cli import run_user_task
-    from ..data.cache import open_cache
-
-    ap = argparse.ArgumentParser(
-        prog="python -m nmb_lightning.evaluation.m2m", description=__doc__.split("\n")[0]
-    )
-    ap.add_argument("--cache", required=True, help="a dataset cache (preprocess output)")
-    ap.add_argument("--source", required=True, help="the motion to transfer: Character/stem")
-    ap.add_argument("--target", required=True, help="the target character (its clips: examples)")
-    ap.add_argument("--out", default="outputs/m2m", help="output folder (m2m.bvh, .npy)")
-    ap.add_argument("--correspondence", help='JSON {"pairs": [[target joint, source joint]]}')
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--reconstruction", default="hybrid")
-    d = M2MConfig()
-    for f in ("patch_size", "num_steps"):
-        ap.add_argument(f"--{f.replace('_', '-')}", type=int, default=getattr(d, f))
-    for f in ("coarse_ratio", "pyr_factor", "alpha", "matching_alpha", "noise_sigma"):
-        ap.add_argument(f"--{f.replace('_', '-')}", type=float, default=getattr(d, f))
-    a = ap.parse_args(argv)
-
-    def task() -> int:
-        cfg = M2MConfig(
-            a.patch_size,
-            a.coarse_ratio,
-            a.pyr_factor,
-            a.num_steps,
-            a.alpha,
-            a.matching_alpha,
-            a.noise_sigma,
-        )
-        t0 = time.perf_counter()
-        feats, data, pairs = retarget(
-            open_cache(Path(a.cache)),
-            a.source,
-            a.target,
-            correspondence=a.correspondence,
-            cfg=cfg,
-            seed=a.seed,
-        )
-        seconds = time.perf_counter() - t0
-        ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
-        ex = features_to_motion(feats, data, frame_time=ft, mode=a.reconstruction)
-        names = data.record.joint_names
-        zones = {
-            "method": "m2m",
-            "source": a.source,
-            "target": a.target,
-            "seed": a.seed,
-            "pairs": [[names[t], int(s)] for t, s in pairs],
-            "seconds": seconds,
-            "config": vars(cfg),
-        }
-        files = write_outputs(Path(a.out), "m2m", ex, feats, zones)
-        print(
-            f"M2M {a.source} -> {a.target}: {len(feats)} frames, {len(pairs)} corresponded "
-            f"joints, {seconds:.2f} s; wrote {files['bvh']}"
-        )
-        return 0
-
-    return run_user_task(task)
-
-
 __all__ = [
     "CorrespondenceError",
     "M2MConfig",
@@ -356,7 +288,3 @@ __all__ = [
     "retarget",
     "transfer",
 ]
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

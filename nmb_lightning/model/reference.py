@@ -7,7 +7,7 @@ its own way. :func:`from_reference` maps a reference ``state_dict`` onto
 :func:`~nmb_lightning.model.build_model`'s, :func:`to_reference` maps back, and
 :func:`reference_config` reads the model's shape from the reference weights themselves.
 
-``python -m nmb_lightning.model.reference <model.pt> [--args args.json] --out <model.ckpt>``
+``nmb-convert-reference <model.pt> [--args args.json] --out <model.ckpt>``
 writes a checkpoint that ``blend``/``evaluate`` load like one of ours.
 """
 
@@ -276,33 +276,3 @@ def convert_checkpoint(
     with atomic_path(Path(out).expanduser()) as tmp:
         torch.save({"state_dict": {f"net.{k}": v for k, v in ours.items()}, "nmb": config}, tmp)
     return config
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-    import sys
-
-    p = argparse.ArgumentParser(
-        prog="python -m nmb_lightning.model.reference",
-        description="Convert a checkpoint of the released NMB code.",
-    )
-    p.add_argument("model", help="the reference model*.pt")
-    p.add_argument("--out", required=True, help="the checkpoint to write (.ckpt)")
-    p.add_argument("--args", help="the reference's args.json (default: beside the model)")
-    p.add_argument("--cache-dir", help="the dataset cache to blend on (768-d name embeddings)")
-    a = p.parse_args(argv)
-    try:
-        cfg = convert_checkpoint(a.model, a.out, args_path=a.args, cache_dir=a.cache_dir)
-    except ReferenceWeightsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    net = cfg["net"]
-    print(
-        f"wrote {a.out}: d={net['d']} layers={net['layers']} heads={net['heads']} "
-        f"pool={net['pool']} name_dim={net['name_dim']}"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -356,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return _rewrite(Path(args.sweep_dir), "diagnostics", "diagnostics", render_diagnostics)
     if args.evaluation:
-        from ..evaluate import render
+        from ..evaluation.runner import render
 
         return _rewrite(Path(args.sweep_dir), "metrics", "evaluation", render)
     try:

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
+
+from ..utils.runs import logged_metrics
 
 # Overrides that are repetitions of one setting, not settings: averaged over.
 REPLICATE_KEYS = ("seed", "ckpt_path")
@@ -49,19 +50,6 @@ class Job:
         if self._curves is None:  # read once: every plot asks for several keys
             self._curves = logged_metrics(self.dir)
         return self._curves
-
-
-def logged_metrics(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
-    """metric -> (step, value) of a run's CSV log (``csv/metrics.csv``; empty without one)."""
-    curves: dict[str, list[tuple[int, float]]] = {}
-    path = Path(run_dir) / "csv" / "metrics.csv"
-    if path.exists():
-        with path.open(newline="") as f:
-            for row in csv.DictReader(f):
-                for k, v in row.items():
-                    if k not in ("step", "epoch") and v not in (None, ""):
-                        curves.setdefault(k, []).append((int(row["step"]), float(v)))
-    return curves
 
 
 @dataclass

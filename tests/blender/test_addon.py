@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from nmb_lightning.blender import blender_executable
-from nmb_lightning.blender.addon import build, main
+from nmb_lightning.blender.addon import build
+from nmb_lightning.commands.addon import main
 from nmb_lightning.motion import load_bvh
 from nmb_lightning.motion.reconstruct import positions_of
 

@@ -155,7 +155,7 @@ def test_original_space_export_recanonicalises_to_the_same_features(zoo, tmp_pat
 
 def test_committed_groundtruth_report_rebuilds_from_its_records():
     """reports/blend_groundtruth.md is exactly what its committed JSON records render to."""
-    from nmb_lightning.blending.groundtruth import markdown
+    from nmb_lightning.evaluation.groundtruth import markdown
 
     root = Path(__file__).resolve().parents[2] / "reports"
     records = [

@@ -18,7 +18,7 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "nmb_lightning.evaluation.curve",
+        "nmb_lightning.commands.curve",
         str(run),
         "--steps",
         "2",
@@ -61,7 +61,7 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
 
 def test_curve_of_a_folder_without_checkpoints_is_one_line(tmp_path):
     res = subprocess.run(
-        [sys.executable, "-m", "nmb_lightning.evaluation.curve", str(tmp_path)],
+        [sys.executable, "-m", "nmb_lightning.commands.curve", str(tmp_path)],
         cwd=REPO,
         capture_output=True,
         text=True,

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nmb_lightning.evaluation.diagnostics import FIELDS, jitter, main
+from nmb_lightning.commands.diagnostics import main
+from nmb_lightning.evaluation.diagnostics import FIELDS, jitter
 
 
 def test_jitter_is_zero_for_uniform_motion_and_grows_with_noise():

@@ -98,7 +98,7 @@ def test_corresponded_joints_follow_the_source(cache):
 def _cli(cache_dir, target, out) -> subprocess.CompletedProcess:
     args = ["--cache", str(cache_dir), "--source", "Wolf/Wolf___Walk_0", "--target", target]
     return subprocess.run(
-        [sys.executable, "-m", "nmb_lightning.evaluation.m2m", *args, "--out", str(out)],
+        [sys.executable, "-m", "nmb_lightning.commands.m2m", *args, "--out", str(out)],
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -134,7 +134,7 @@ def test_manual_correspondence_file(cache, tmp_path):
 def test_m2m_against_the_zoo_ground_truth(cache):
     """The zoo's retargeting references (one gait on two characters): M2M needs no model;
     snakes (no legs) are skipped and listed."""
-    from nmb_lightning.blending import groundtruth
+    from nmb_lightning.evaluation import groundtruth
 
     res = groundtruth.evaluate(None, cache, method="m2m", limit=4)
     assert res["method"] == "m2m" and res["checkpoint"] is None

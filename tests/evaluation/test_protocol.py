@@ -111,7 +111,7 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert (out / "pairs" / "in_skel" / "ref.txt").exists()
     assert "| in_skel | ours_ddim | 2 |" in res.stdout
     # the zoo's ground-truth errors reach the flat metrics a study can optimise
-    from nmb_lightning.evaluate import flat_metrics
+    from nmb_lightning.evaluation.runner import flat_metrics
 
     flat = flat_metrics(rec)
     summary = rec["groundtruth"]["summary"]
@@ -206,7 +206,7 @@ def test_a_fixed_fid_encoder_changes_fid_only(tiny_model):
 def test_committed_evaluation_tables_rebuild_from_their_records():
     """Every committed evaluation run's metrics.md, all its tables, is what its metrics.json
     renders to (``python -m nmb_lightning.report --evaluation <run>``)."""
-    from nmb_lightning.evaluate import render
+    from nmb_lightning.evaluation.runner import render
 
     runs = sorted(  # every committed evaluation record (sweep job records live under runs/)
         p for p in (REPO / "reports").glob("**/metrics.json") if "runs" not in p.parts

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import torch
 
+from nmb_lightning.evaluation.conformance import VARIANTS, Golden, run_checks
 from nmb_lightning.model import build_model
-from nmb_lightning.model.conformance import VARIANTS, Golden, run_checks
 from nmb_lightning.model.reference import (
     ReferenceWeightsError,
     from_reference,
@@ -138,7 +138,14 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     torch.save(dict(golden.state), src)
     out = tmp_path / "converted.ckpt"
     r = subprocess.run(
-        [sys.executable, "-m", "nmb_lightning.model.reference", str(src), "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "nmb_lightning.commands.convert_reference",
+            str(src),
+            "--out",
+            str(out),
+        ],
         capture_output=True,
         text=True,
     )
@@ -157,7 +164,7 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
         [
             sys.executable,
             "-m",
-            "nmb_lightning.model.reference",
+            "nmb_lightning.commands.convert_reference",
             str(bad),
             "--out",
             str(tmp_path / "x.ckpt"),
@@ -171,7 +178,7 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
 
 def test_conformance_cli_prints_the_table():
     r = subprocess.run(
-        [sys.executable, "-m", "nmb_lightning.model.conformance"],
+        [sys.executable, "-m", "nmb_lightning.commands.conformance"],
         capture_output=True,
         text=True,
         env={**__import__("os").environ, "NMB_SHARED_DATA": str(SHARED_DATA)},

@@ -222,7 +222,7 @@ def test_named_sweeps_compose_with_their_documented_command(path):
     declares what it sweeps over."""
     from hydra import compose, initialize_config_dir
 
-    import nmb_lightning.cli  # noqa: F401 - puts our Hydra plugins on the path
+    import nmb_lightning.commands.common  # noqa: F401 - puts our Hydra plugins on the path
 
     text = re.sub(r"\\\n#\s*", " ", path.read_text())  # join the header's continued lines
     m = re.search(r"python -m nmb_lightning\.(train|evaluate) -m (\S+)(.*)", text)

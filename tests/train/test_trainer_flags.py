@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from nmb_lightning.cli import CONFIG_DIR
+from nmb_lightning.utils.config import CONFIG_DIR
 
 BUILT_BY_TRAIN = {"self", "logger", "callbacks", "plugins"}  # train.py passes these
 

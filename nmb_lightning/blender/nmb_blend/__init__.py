@@ -7,7 +7,7 @@ the reference armature, marks the transition on the timeline and lays the action
 NLA next to Blender's own crossfade of the same two actions. Errors from the command line
 arrive as one line in Blender's report area; the scene is not touched until the result is in.
 
-Built into a zip by ``python -m nmb_lightning.blender.addon build``; never imported by
+Built into a zip by ``python -m nmb_lightning.commands.addon build``; never imported by
 nmb_lightning itself.
 """
 

@@ -1,6 +1,6 @@
 """Our network, loss and diffusion steps against golden outputs of the released NMB code.
 
-``python -m nmb_lightning.model.conformance [golden.npz ...]`` prints, per quantity, the max
+``python -m nmb_lightning.commands.conformance [golden.npz ...]`` prints, per quantity, the max
 absolute error on real joints × real frames and the tolerance it is held to (the README's
 Conformance table comes from here; ``tests/model/test_reference_conformance.py`` asserts it).
 The golden files (``../shared/data/reference/``, or ``$NMB_SHARED_DATA/reference``) hold the
@@ -20,11 +20,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..blending.engine import BlendEngine
+from ..blending.schedules import Schedule
+from ..blending.timeline import Timeline
 from ..data.collate import MotionBatch, collate_motion
 from ..diffusion import NoiseSchedule, ddim_invert_step, ddim_step
 from ..diffusion.losses import ROT, geodesic_loss, masked_mse
-from . import MotionAutoencoder, build_model
-from .reference import from_reference, reference_config
+from ..model import MotionAutoencoder, build_model
+from ..model.reference import from_reference, reference_config
 
 VARIANTS = {
     "globpool": "nmb_reference_golden_globpool.npz",
@@ -138,7 +141,6 @@ def _codes(a: np.ndarray) -> np.ndarray:
 
 def run_checks(path: str | Path) -> list[Check]:
     """Every comparison of one golden file."""
-    from ..blending.engine import BlendEngine
 
     g = Golden(path)
     z = g.z
@@ -276,8 +278,6 @@ def _schedule_check(name: str, sched: NoiseSchedule, z, prefix: str) -> Check:
 
 def _mix_checks(g: Golden, net: MotionAutoencoder, engine) -> list[Check]:
     """The blending call: α, semantic LERP on the output timeline, decoder on the mixed code."""
-    from ..blending.schedules import Schedule
-    from ..blending.timeline import Timeline
 
     z = g.z
     n_ref, n_tgt = (int(v) for v in z["input/mix_control_lengths"])
@@ -285,7 +285,7 @@ def _mix_checks(g: Golden, net: MotionAutoencoder, engine) -> list[Check]:
     tl = Timeline(n_ref, n_tgt, n_ref + n_tgt - n_out, "cross")
     alpha = tl.alpha(Schedule("linear"))
     ref_codes = _codes(z["output/mix_encoder"][:, 0, 0])
-    mixed = engine._mixed_codes(torch.from_numpy(ref_codes), tl, alpha, n_ref, n_tgt)
+    mixed = engine.mixed_codes(torch.from_numpy(ref_codes), tl, alpha, n_ref, n_tgt)
     want = _codes(z["output/mix_zsem"])
     controls = g.samples("input/mix_control_", z["input/mix_control_x"][0])
     for c in controls:
@@ -336,27 +336,3 @@ def format_table(results: dict[str, list[Check]]) -> str:
         note = f" ({c.note})" if c.note and c.tol is None else ""
         lines.append(f"| {c.name}{note} | " + " | ".join(row) + f" | {tol} |")
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    import sys
-
-    paths = [Path(p) for p in (argv if argv is not None else sys.argv[1:])]
-    if not paths:
-        paths = [golden_dir() / f for f in VARIANTS.values()]
-    missing = [p for p in paths if not p.is_file()]
-    if missing:
-        print(f"error: {missing[0]}: no such golden file (set NMB_SHARED_DATA)", file=sys.stderr)
-        return 2
-    torch.set_num_threads(1)
-    results = {p.stem.removeprefix("nmb_reference_golden_"): run_checks(p) for p in paths}
-    print(format_table(results))
-    bad = [f"{n}: {c.name}" for n, cs in results.items() for c in cs if not c.ok]
-    if bad:
-        print("outside tolerance: " + "; ".join(bad), file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,0 +1,150 @@
+"""Shared plumbing of the command-line entry points: config location, user-error handling, and
+a Hydra job's done/failed record."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from ..utils.config import CONFIG_DIR
+from ..utils.fs import atomic_write_text
+from ..utils.runs import code_version
+
+# Our Hydra plugins (sweeps search path, Optuna sweeper) are a portion of the hydra_plugins
+# namespace, which Hydra scans when an entry point starts. A wheel installs it at the top level;
+# a source checkout (editable install) keeps it in _plugins, put on the path here.
+_PLUGINS = Path(__file__).resolve().parents[1] / "_plugins"
+if _PLUGINS.is_dir() and str(_PLUGINS) not in sys.path:
+    sys.path.append(str(_PLUGINS))
+
+if not OmegaConf.has_resolver("basename"):
+    OmegaConf.register_new_resolver("basename", lambda p: Path(str(p)).name or "data")
+
+
+def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
+    """Run ``task``; a user mistake prints one line and exits 2 (tracebacks with ``debug``
+    or ``HYDRA_FULL_ERROR=1``)."""
+    from hydra.errors import InstantiationException
+    from omegaconf.errors import MissingMandatoryValue
+
+    from ..data.cache import CacheError
+    from ..data.preprocess import PreprocessError
+    from ..motion import BVHError, FaceJointsError
+
+    user_errors = (
+        BVHError,
+        FaceJointsError,
+        CacheError,
+        PreprocessError,
+        FileNotFoundError,
+        ValueError,
+        MissingMandatoryValue,
+    )
+    try:
+        return task() or 0
+    except InstantiationException as exc:  # a config value the built object refuses
+        cause = exc.__cause__
+        if (
+            debug
+            or os.environ.get("HYDRA_FULL_ERROR") == "1"
+            or not isinstance(cause, (ValueError, TypeError))
+        ):
+            raise
+        key = str(exc).rsplit("full_key:", 1)[-1].strip() if "full_key:" in str(exc) else "config"
+        print(f"error: {key}: {str(cause).splitlines()[0]}", file=sys.stderr)
+        return 2
+    except user_errors as exc:
+        if debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        msg = (
+            f"missing required option {exc.full_key}: pass {exc.full_key}=..."
+            if isinstance(exc, MissingMandatoryValue)
+            else str(exc)
+        )
+        print(f"error: {msg}", file=sys.stderr)
+        return 2
+
+
+def set_threads(threads: int | None) -> None:
+    """Torch CPU threads of this process; parallel sweep jobs want 1 each, not all cores each."""
+    if threads:
+        import torch
+
+        torch.set_num_threads(int(threads))
+
+
+def job_state() -> tuple[bool, Path]:
+    """(inside a multirun, this job's output directory)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    return hc.mode == RunMode.MULTIRUN, Path(hc.runtime.output_dir)
+
+
+def run_cli_job(
+    task: Callable[[], dict],
+    debug: bool = False,
+    rerun_done: bool = False,
+    is_writer: Callable[[], bool] = lambda: True,
+) -> dict | None:
+    """Run ``task`` (returning flat metrics) as a single run or as one multirun job.
+
+    A single run exits with run_user_task's code on user errors. Inside a multirun any failure
+    is recorded in ``failed.json`` and the sweep goes on; the return value (metrics, or None for
+    a failed job) is what sweepers such as Optuna read. ``is_writer`` is false on DDP ranks > 0.
+    """
+    multirun, job_dir = job_state()
+    result: dict = {}
+
+    def body() -> int:
+        result.update(task())
+        return 0
+
+    if not multirun:
+        code = run_user_task(body, debug=debug)
+        if code:
+            sys.exit(code)
+        return result
+    done = job_dir / "done.json"
+    if done.exists() and not rerun_done:
+        print(f"{job_dir}: already done (rerun_done=true to run it again)")
+        return json.loads(done.read_text())
+    started, code = time.time(), code_version()  # the code the job starts on, not ends on
+    try:
+        run_user_task(body, debug=True)
+    except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
+        text = str(exc).strip()
+        msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+        if is_writer():
+            write_job_record(job_dir, started, "failed", code)
+            atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
+        print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
+        return None
+    if is_writer():
+        (job_dir / "failed.json").unlink(missing_ok=True)
+        write_job_record(job_dir, started, "done", code)
+        atomic_write_text(done, json.dumps(result, indent=1) + "\n")
+    return result
+
+
+def write_job_record(job_dir: Path, started: float, state: str, code: str) -> None:
+    """``job.json``: when and where the job ran and on which code (read by the reports)."""
+    record = {
+        "state": state,
+        "started": started,
+        "seconds": time.time() - started,
+        "git": code,
+        "host": platform.node(),
+    }
+    atomic_write_text(job_dir / "job.json", json.dumps(record, indent=1) + "\n")
+
+
+__all__ = ["CONFIG_DIR", "job_state", "run_cli_job", "run_user_task", "set_threads"]
