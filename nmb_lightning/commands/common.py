@@ -4,6 +4,7 @@ a Hydra job's done/failed record."""
 from __future__ import annotations
 
 import json
+import logging
 import os
 import platform
 import sys
@@ -14,7 +15,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from ..utils.config import CONFIG_DIR
-from ..utils.fs import atomic_write_text
+from ..utils.fs import DiskFullError, atomic_write_text, no_space
 from ..utils.runs import code_version
 
 # Our Hydra plugins (sweeps search path, Optuna sweeper) are a portion of the hydra_plugins
@@ -39,6 +40,7 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
     from ..motion import BVHError, FaceJointsError
 
     user_errors = (
+        DiskFullError,
         BVHError,
         FaceJointsError,
         CacheError,
@@ -70,6 +72,32 @@ def run_user_task(task: Callable[[], int | None], debug: bool = False) -> int:
         )
         print(f"error: {msg}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a full disk met outside our atomic writes (a library's own file)
+        if not no_space(exc) or debug or os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        print(f"error: {DiskFullError(exc.errno, exc.strerror, exc.filename)}", file=sys.stderr)
+        return 2
+
+
+class _DropLibraryTips(logging.Filter):
+    """Lightning's advertisement for its cloud logger: nothing a user of ours acts on."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "litlogger" not in record.getMessage()
+
+
+def quiet_library_notes() -> None:
+    """Silence the library messages a user sees on the main job that are not theirs to act
+    on (issue 30): Lightning's litlogger tip, and its warning that an epoch (the zoo's 9
+    batches) is shorter than the logging interval, which counts global steps anyway, and
+    Lightning's deprecation note about its own use of torch's pytree API."""
+    import warnings
+
+    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.fabric.utilities.rank_zero"):
+        logging.getLogger(name).addFilter(_DropLibraryTips())
+    warnings.filterwarnings("ignore", message=r".*smaller than the logging interval.*")
+    # Lightning's own use of a torch API that torch 2.13 deprecates (fixed upstream, not here)
+    warnings.filterwarnings("ignore", message=r".*treespec, LeafSpec\)` is deprecated.*")
 
 
 def set_threads(threads: int | None) -> None:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import hydra
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from .common import CONFIG_DIR, set_threads
+from .common import CONFIG_DIR, quiet_library_notes, set_threads
 
 if TYPE_CHECKING:
     from ..model.inference_config import InferenceConfig
@@ -132,6 +132,7 @@ def main(cfg: DictConfig) -> dict | None:
     from .common import job_state, run_cli_job
 
     set_threads(cfg.get("threads"))
+    quiet_library_notes()
 
     def run() -> dict | None:
         return run_cli_job(

@@ -22,6 +22,7 @@ from .cache import (
     CharacterRecord,
     ClipRecord,
     character_dir,
+    file_index,
     save_npy,
     write_character,
 )
@@ -166,6 +167,7 @@ def import_anytop(
     _update_name_embeddings(out_dir, list(good), emb)
     manifest = {
         **build_manifest(settings, src, subset, results, good),
+        "files": file_index(out_dir),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     atomic_write_text(out_dir / MANIFEST, json.dumps(manifest, indent=1) + "\n")

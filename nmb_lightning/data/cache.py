@@ -15,6 +15,7 @@ Every file is written atomically (temp file + rename).
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 from dataclasses import asdict, dataclass, field
@@ -132,7 +133,13 @@ class MotionCache:
         return int(self.manifest["settings"]["embedding_dim"])
 
     def load_clip(self, character: str, stem: str) -> np.ndarray:
-        return np.load(self.characters[character].clip_path(self.root, stem))
+        path = self.characters[character].clip_path(self.root, stem)
+        try:
+            return np.load(path)
+        except (OSError, ValueError, EOFError) as exc:
+            raise CacheError(
+                f"{path}: unreadable clip array ({exc}); {rebuild_hint(self.manifest, self.root)}"
+            ) from None
 
     def name_embeddings(self, character: str) -> np.ndarray:
         """(J, D) embeddings of a character's joints."""
@@ -148,9 +155,54 @@ def rebuild_hint(manifest: dict | None, root: Path) -> str:
     )
 
 
-def open_cache(root: str | Path, expect: dict | None = None) -> MotionCache:
+def file_index(root: Path) -> dict[str, list]:
+    """relative path -> [size, blake2b digest] of every file the cache's readers open (the
+    manifest's ``files``: what :func:`verify_files` checks)."""
+    root = Path(root)
+    paths = [p for p in sorted((root / "characters").rglob("*")) if p.is_file()]
+    paths += [root / NAMES_FILE] if (root / NAMES_FILE).is_file() else []
+    out = {}
+    for p in paths:
+        if p.name.startswith("."):  # an atomic write's temporary file
+            continue
+        h = hashlib.blake2b(digest_size=16)
+        with open(p, "rb") as f:
+            for block in iter(lambda f=f: f.read(1 << 20), b""):
+                h.update(block)
+        out[p.relative_to(root).as_posix()] = [p.stat().st_size, h.hexdigest()]
+    return out
+
+
+def verify_files(root: Path, manifest: dict, digests: bool = False) -> None:
+    """:class:`CacheError` naming the first file that is missing or whose size (``digests``:
+    also content) differs from the manifest, with the command that rebuilds the cache. A
+    cache written before the manifest listed its files is not checked."""
+    files = manifest.get("files")
+    if not files:
+        return
+    now = file_index(root) if digests else None
+    for rel, (size, digest) in files.items():
+        path = Path(root) / rel
+        if not path.is_file():
+            problem = "is missing"
+        elif path.stat().st_size != size:
+            problem = f"has {path.stat().st_size} bytes, the manifest says {size}"
+        elif now is not None and now.get(rel, [None, None])[1] != digest:
+            problem = "differs from what the manifest recorded (its digest)"
+        else:
+            continue
+        raise CacheError(
+            f"{path}: {problem}: the cache was changed or damaged; "
+            f"{rebuild_hint(manifest, Path(root))}"
+        )
+
+
+def open_cache(
+    root: str | Path, expect: dict | None = None, verify: str | None = "size"
+) -> MotionCache:
     """Open a cache for reading; :class:`CacheError` (saying how to rebuild) when it is absent,
-    incomplete, of another format version, or made with settings that differ from ``expect``."""
+    incomplete, of another format version, made with settings that differ from ``expect``, or
+    (``verify``: ``size``, ``digest`` or None) its files no longer match its manifest."""
     root = Path(root).expanduser()
     path = root / MANIFEST
     if not path.exists():
@@ -182,6 +234,8 @@ def open_cache(root: str | Path, expect: dict | None = None) -> MotionCache:
                 f"{root}: cache made with {key}={have!r}, this run needs {want!r}; "
                 f"{rebuild_hint(manifest, root)}"
             )
+    if verify:
+        verify_files(root, manifest, digests=verify == "digest")
     chars = {}
     for name, h in manifest["characters"].items():
         rec = read_character(root, name)

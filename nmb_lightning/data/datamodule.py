@@ -123,7 +123,8 @@ class MotionDataModule(L.LightningDataModule):
         if self.cache is not None:
             return
         h = self.hparams
-        self.cache = open_cache(self.cache_dir, expect={"embedder": h.embedder})
+        # every file's digest against the manifest before training reads any of it
+        self.cache = open_cache(self.cache_dir, expect={"embedder": h.embedder}, verify="digest")
         groups = {n: r.group for n, r in self.cache.characters.items()}
         names = select_subset(sorted(self.cache.characters), groups, h.subset)
         too_big = [n for n in names if self.cache.characters[n].n_joints > h.max_joints]

@@ -44,6 +44,7 @@ from .cache import (
     CharacterRecord,
     ClipRecord,
     character_dir,
+    file_index,
     read_character,
     save_npy,
     save_npz,
@@ -413,6 +414,7 @@ def preprocess(
         or (old_manifest is None or old_manifest.get("characters") != good)
     )
     manifest = build_manifest(settings, raw_dir, subset, results, good)
+    manifest["files"] = file_index(out_dir)
     if (
         changed
         or old_manifest is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -21,5 +22,9 @@ class AtomicCheckpointIO(TorchCheckpointIO):
         path: str | os.PathLike,
         storage_options: Any | None = None,
     ) -> None:
+        # serialised in memory first: torch's zip writer turns a failed write (a full disk)
+        # into a RuntimeError, while a plain write raises the OSError that names the problem
+        buf = io.BytesIO()
+        torch.save(checkpoint, buf)
         with atomic_path(Path(path)) as tmp:
-            torch.save(checkpoint, tmp)
+            tmp.write_bytes(buf.getbuffer())

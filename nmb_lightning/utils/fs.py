@@ -3,10 +3,30 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+# what a full disk, a quota or a file-size limit says when a write does not fit
+NO_SPACE = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+
+
+class DiskFullError(OSError):
+    """A write that did not fit (:data:`NO_SPACE`), naming the file it was for. What was
+    written before stays valid (every file is written atomically), so the same command run
+    again after freeing space completes the work."""
+
+    def __str__(self) -> str:
+        return (
+            f"{self.filename}: not written, the disk is full ({self.strerror}); what was "
+            "written before is kept: free space and run the same command again"
+        )
+
+
+def no_space(exc: BaseException) -> bool:
+    return isinstance(exc, OSError) and exc.errno in NO_SPACE
 
 
 @contextlib.contextmanager
@@ -26,9 +46,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         with open(tmp_path, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp_path, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        if no_space(exc) and not isinstance(exc, DiskFullError):
+            raise DiskFullError(exc.errno, exc.strerror, str(path)) from None
         raise
 
 
