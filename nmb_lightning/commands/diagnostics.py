@@ -7,25 +7,50 @@ import json
 import sys
 from pathlib import Path
 
-from ..evaluation.diagnostics import diagnose_checkpoint, format_rows
+from ..evaluation.diagnostics import diagnose_checkpoint, diagnose_files, format_rows
 
 
 def main(argv: list[str] | None = None) -> int:
     from ..utils.fs import atomic_write_text
 
     parser = argparse.ArgumentParser(prog="python -m nmb_lightning.commands.diagnostics")
-    parser.add_argument("checkpoints", nargs="+", type=Path)
+    parser.add_argument("checkpoints", nargs="+", help="checkpoints (or pretrained:<name>)")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--pairs", type=int, default=8, help="in-skeleton pairs (walk→run)")
     parser.add_argument("--cache-dir", default=None, help="default: the training cache")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--invert-from", type=int, default=0, help="inversion's first index")
     parser.add_argument("--keep-input", action="store_true", help="inpaint the pure zones")
+    parser.add_argument(
+        "--files",
+        nargs="+",
+        default=None,
+        metavar="BVH",
+        help="REF TGT [REF TGT ...]: blend these BVH files (path[@start:stop]) instead of the "
+        "cache's pairs, one row per pair, their GIFs into --blend-dir",
+    )
+    parser.add_argument("--blend-dir", type=Path, default=Path("outputs/diagnostics"))
     parser.add_argument("--out", type=Path, default=None, help="also write the JSON record")
     args = parser.parse_args(argv)
     named = []
+    if args.files is not None and len(args.files) % 2:
+        parser.error("--files takes pairs: REF TGT [REF TGT ...]")
     try:
-        for ckpt in args.checkpoints:
+        if args.files:
+            for ckpt in args.checkpoints:
+                pairs = list(zip(args.files[::2], args.files[1::2], strict=True))
+                rec = diagnose_files(
+                    ckpt,
+                    pairs,
+                    args.blend_dir,
+                    args.steps,
+                    args.seed,
+                    args.invert_from,
+                    args.keep_input,
+                )
+                for row in rec["per_pair"]:
+                    named.append((f"{ckpt}: {row['folder']}", {**row, "pairs": 1}))
+        for ckpt in [] if args.files else args.checkpoints:
             named.append(
                 (
                     str(ckpt),

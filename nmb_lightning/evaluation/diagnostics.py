@@ -72,6 +72,11 @@ def t0_error(engine: BlendEngine, subjects: list[Subject], zero_input: bool = Fa
 
 def diagnose_pair(engine: BlendEngine, ref: Subject, tgt: Subject, steps: int, seed: int) -> dict:
     res = engine.blend(ref, tgt, overlap=30, steps=steps, seed=seed, mode="in_skel")
+    return blend_figures(engine, res, ref, tgt)
+
+
+def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
+    """The figures of one made in-skeleton blend ``res`` of ``ref`` into ``tgt``."""
     s, e = res.timeline.transition
     out = positions_from_features(res.features[0])
     ref_pos = positions_from_features(ref.features)
@@ -134,6 +139,56 @@ def diagnose_checkpoint(
         raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
     engine = make_engine(model, invert_from=invert_from, keep_input=keep_input)
     return diagnose(engine, cache, pairs, steps, seed)
+
+
+def parse_clip_spec(spec: str) -> tuple[str, list[int] | None]:
+    """``path.bvh`` or ``path.bvh@start:stop`` (feature frames [start, stop))."""
+    path, _, rng = spec.partition("@")
+    if not rng:
+        return path, None
+    try:
+        start, stop = (int(v) for v in rng.split(":"))
+    except ValueError:
+        raise ValueError(f"{spec}: a frame range is @start:stop, e.g. @0:120") from None
+    return path, [start, stop]
+
+
+def diagnose_files(
+    ckpt: str,
+    pairs: list[tuple[str, str]],
+    out_dir: Path,
+    steps: int = 20,
+    seed: int = 0,
+    invert_from: int = 0,
+    keep_input: bool = False,
+) -> dict:
+    """:func:`blend_figures` of in-skeleton blends of BVH files (``path[@start:stop]`` specs;
+    the clips users bring, e.g. characters the model never saw), each blend's GIF and BVH
+    written to ``out_dir/<k>_<ref>__<tgt>/``."""
+    from ..blending import blend_clips, load_checkpoint, make_engine
+
+    model = load_checkpoint(ckpt)
+    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input)
+    rows = []
+    for k, (r, t) in enumerate(pairs):
+        (rp, rr), (tp, tr) = parse_clip_spec(r), parse_clip_spec(t)
+        name = f"{k}_{Path(rp).stem}__{Path(tp).stem}"
+        made = blend_clips(
+            model,
+            rp,
+            tp,
+            Path(out_dir) / name,
+            steps=steps,
+            seed=seed + k,
+            ref_range=rr,
+            tgt_range=tr,
+            mode="in_skel",
+            engine=engine,
+        )
+        figures = blend_figures(engine, made.result, made.ref, made.tgt)
+        rows.append({"ref": r, "tgt": t, "folder": name, **figures})
+    mean = {f: float(np.nanmean([row[f] for row in rows])) for f in FIELDS}
+    return {"steps": steps, "pairs": len(rows), **mean, "per_pair": rows}
 
 
 def render(record: dict) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nmb_lightning.commands.diagnostics import main
 from nmb_lightning.evaluation.diagnostics import FIELDS, jitter
@@ -32,3 +33,40 @@ def test_diagnostics_cli_per_checkpoint(tiny_run, tmp_path, capsys):
         assert np.isfinite(rec[f]) and rec[f] >= 0, f
     assert main([str(tmp_path / "missing.ckpt")]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+def test_diagnostics_of_bvh_files_blend_them_and_name_each_pair(tiny_run, tmp_path):
+    """``--files``: the clips a user brings (here two zoo BVHs and one clip split in two)."""
+    import json
+
+    wolf = tiny_run["zoo"] / "Wolf"
+    walk, run = wolf / "__Walk.bvh", wolf / "__Run.bvh"
+    out = tmp_path / "diag.json"
+    code = main(
+        [
+            str(tiny_run["ckpt"]),
+            "--steps",
+            "3",
+            "--keep-input",
+            "--files",
+            str(walk),
+            str(run),
+            f"{walk}@0:50",
+            f"{walk}@40:90",
+            "--blend-dir",
+            str(tmp_path / "blends"),
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    rec = json.loads(out.read_text())
+    rows = [v for k, v in rec.items() if not k.startswith("_")]
+    assert [r["folder"] for r in rows] == ["0___Walk____Run", "1___Walk____Walk"]
+    for r in rows:
+        assert (tmp_path / "blends" / r["folder"] / "blend.gif").is_file()
+        assert r["pure_ref_error"] == pytest.approx(0.0, abs=1e-4)  # keep_input: the input
+        assert r["pure_jerk_ratio"] == pytest.approx(1.0, abs=1e-3)
+        assert r["jitter_ratio"] > 0 and np.isfinite(r["jitter_ratio"])
+    with pytest.raises(SystemExit):
+        main([str(tiny_run["ckpt"]), "--files", str(walk)])  # an unpaired file
