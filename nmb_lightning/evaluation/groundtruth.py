@@ -58,10 +58,13 @@ def evaluate(
     spacing: str = "ddim",
     device: str = "cpu",
     method: str = "ours",
+    invert_from: int = 0,
+    keep_input: bool = False,
 ) -> dict:
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
     conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
-    model; the target character's cached clips are its examples)."""
+    model; the target character's cached clips are its examples). ``invert_from`` /
+    ``keep_input``: the engine's inference options (:class:`~..blending.engine.BlendEngine`)."""
     if method not in ("ours", "m2m"):
         raise ValueError(f"unknown method {method!r} (ours, m2m)")
     index_path = ground_truth_index(cache, zoo_dir)
@@ -72,7 +75,9 @@ def evaluate(
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
     tables = (str(raw / "face_joints.tsv"),)
-    engine = make_engine(model, device, spacing) if method == "ours" else None
+    engine = (
+        make_engine(model, device, spacing, invert_from, keep_input) if method == "ours" else None
+    )
     rows, skipped = [], []
     entries = index["entries"][:limit]
     if method == "m2m":
