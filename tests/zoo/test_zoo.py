@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nmb_lightning.commands.zoo import main
 from nmb_lightning.motion import (
     Character,
     facing_rotations,
@@ -24,7 +25,6 @@ from nmb_lightning.zoo.generate import (
     MOTIONS,
     CharacterSpec,
     generate_zoo,
-    main,
     render,
     render_blend,
 )
