@@ -97,3 +97,26 @@ def test_the_check_sees_a_function_local_import_running_up(tmp_path):
     got = imports_of(fake / "x.py", "nmb_lightning.motion.x")
     assert got == [(2, "nmb_lightning.blending.engine")]
     assert FLOOR[room_of(got[0][1])] > FLOOR[room_of("nmb_lightning.motion.x")]
+
+
+def test_every_internal_import_names_a_module_that_exists():
+    """A move that leaves an import behind (a function-local one runs only when called):
+    ``import a.b`` and ``from a.b import c`` need the module ``a.b``."""
+    import importlib.util
+
+    missing = []
+    for path, module in modules():
+        package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + [node.module]) if node.level else node.module
+                names = [target]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for target in names:
+                if target.startswith("nmb_lightning") and importlib.util.find_spec(target) is None:
+                    missing.append(f"{path.relative_to(PKG.parent)}:{node.lineno}: {target}")
+    assert missing == []

@@ -27,7 +27,7 @@ from .collect import REPLICATE_KEYS, ReportError, Sweep, load_sweep
 
 def _code(sweep: Sweep) -> str:
     """The commits the jobs recorded (job.json), else this checkout's, said as such."""
-    from ..sweeps.jobs import code_version
+    from ..utils.runs import code_version
 
     recorded = sorted({j.info["git"] for j in sweep.jobs if j.info.get("git")})
     if recorded:

@@ -96,7 +96,9 @@ def test_an_inversion_cache_inverts_each_clip_once_and_changes_nothing(tiny_mode
     cached.inversions = InversionCache()
     inverted = []
     invert = cached.invert
-    cached.invert = lambda batch, z, sched: inverted.append(len(batch)) or invert(batch, z, sched)
+    cached.invert = lambda batch, z, sched, states=None: (
+        inverted.append(len(batch)) or invert(batch, z, sched, states)
+    )
     first = [BlendJob(a, b, overlap=20, seed=1), BlendJob(b, c, overlap=20, seed=2)]
     later = [BlendJob(a, c, overlap=20, seed=3)]
     got = cached.blend_many(first, steps=4) + cached.blend_many(later, steps=4)
