@@ -87,6 +87,9 @@ def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: lis
     from .runner import evaluate, evaluation_config
 
     record = out / "metrics.json"
+    threads = OmegaConf.from_dotlist(list(extra)).get("threads")
+    if threads:  # also when the evaluation is kept: the diagnostics after it run alike
+        torch.set_num_threads(int(threads))
     if not record.exists():
         cfg = evaluation_config(
             OmegaConf.from_dotlist(list(extra)),
@@ -99,8 +102,6 @@ def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: lis
             probes=False,
             out_dir=str(out),
         )
-        if cfg.get("threads"):
-            torch.set_num_threads(int(cfg.threads))
         out.mkdir(parents=True, exist_ok=True)
         evaluate(cfg)
     return json.loads(record.read_text())
