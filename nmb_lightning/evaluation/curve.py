@@ -137,7 +137,6 @@ def curve(
     fractions: list[float] | None = None,
 ) -> dict:
     """The record: one row per step checkpoint, plus the reference rows of the last one."""
-    from .diagnostics import diagnose_checkpoint
 
     ckpts = step_checkpoints(run_dir)
     if not ckpts:
@@ -153,7 +152,7 @@ def curve(
         summary = summarise(
             run_evaluation(ckpt, out / f"step_{step:07d}", steps, fid_ckpt, extra or [])
         )
-        diag = diagnose_checkpoint(ckpt, steps, diag_pairs, **inference_options(extra or []))
+        diag = _diagnostics(ckpt, out / f"step_{step:07d}", steps, diag_pairs, extra or [])
         rows.append(
             {
                 "step": step,
@@ -184,6 +183,26 @@ def curve(
         "rows": rows,
         "references": refs,
     }
+
+
+def _diagnostics(ckpt: Path, out: Path, steps: int, pairs: int, extra: list[str]) -> dict:
+    """A checkpoint's diagnostics, kept beside its evaluation (``curve_diagnostics.json``) and
+    reused when the same settings ask again, as the evaluation is."""
+    from .diagnostics import diagnose_checkpoint
+
+    opts = inference_options(extra)
+    settings = {"steps": steps, "pairs": pairs, **opts}
+    path = out / "curve_diagnostics.json"
+    if path.exists():
+        kept = json.loads(path.read_text())
+        if kept.get("settings") == settings:
+            return kept["diagnostics"]
+    diag = diagnose_checkpoint(ckpt, steps, pairs, **opts)
+    from ..utils.fs import atomic_write_text
+
+    record = {"settings": settings, "diagnostics": diag}
+    atomic_write_text(path, json.dumps(record, indent=1) + "\n")
+    return diag
 
 
 def _max_steps(run_dir: Path) -> int | None:
