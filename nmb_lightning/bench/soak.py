@@ -1,8 +1,10 @@
 """A long session's memory (issue 30): ``n`` blends of mixed skeletons (in-skeleton and cross
 pairs of the zoo) in one process through the engine the add-on and evaluation use, with the
-inversion cache on and bounded. Peak RSS after the first 20 blends against after all of them,
-and the cache's size against its bound. Random weights of the main job's size: memory does not
-depend on the weights."""
+inversion cache on and bounded. The pairs are gone through in passes (the crop shifted each
+pass, so every pass brings new clips to the cache): the resident memory after the first pass
+against after the last is what a leak would grow; the peak after the first 20 blends against
+the end is the issue's figure (it also grows when a later pair is simply larger). Random
+weights of the main job's size: memory does not depend on the weights."""
 
 from __future__ import annotations
 
@@ -13,14 +15,27 @@ from . import Result, in_fresh_process, register
 
 BLENDS = 200
 WARM = 20
+PAIRS = 40  # per pass: 5 passes of 40 pairs
 STEPS = 5
 CACHE_BOUND = 64
 
 
 def _rss_mb() -> float:
+    """Peak resident memory of this process so far."""
     import resource
 
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _current_mb() -> float:
+    """Resident memory now (Linux /proc; the peak elsewhere)."""
+    try:
+        pages = int(open("/proc/self/statm").read().split()[1])
+    except OSError:
+        return _rss_mb()
+    import os
+
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 def soak(cache_dir: str, blends: int, out) -> None:
@@ -35,10 +50,15 @@ def soak(cache_dir: str, blends: int, out) -> None:
 
     torch.manual_seed(0)
     cache = open_cache(cache_dir)
-    pairs = make_pairs(cache, "in_skel", n_per_skel=5) + make_pairs(cache, "x_skel", n_per_skel=5)
+    both = zip(
+        make_pairs(cache, "in_skel", n_per_skel=3),
+        make_pairs(cache, "x_skel", n_per_skel=3),
+        strict=False,  # as many of each as the shorter list
+    )
+    pairs = [p for two in both for p in two][:PAIRS]  # in-skeleton and cross, interleaved
     engine = BlendEngine(build_model(cache.embedding_dim, **QUICKSTART), keep_input=True)
     engine.inversions = InversionCache(CACHE_BOUND)
-    rss = []
+    rss, current = [], {}
     for k in range(blends):
         r, t = pairs[k % len(pairs)]
         ref, tgt = (cached_subject(cache, *s.split("/", 1), source=s) for s in (r, t))
@@ -47,10 +67,15 @@ def soak(cache_dir: str, blends: int, out) -> None:
         ref = crop(ref, (start, ref.n_frames))
         engine.blend(ref, tgt, overlap=20, steps=STEPS, seed=k)
         rss.append(_rss_mb())
+        if (k + 1) % len(pairs) == 0:
+            current[(k + 1) // len(pairs)] = _current_mb()
     out.put(
         {
             "rss_warm": rss[WARM - 1],
             "rss_end": rss[-1],
+            "current_first_pass": current[1],
+            "current_last_pass": current[max(current)],
+            "passes": max(current),
             "cache_entries": len(engine.inversions),
             "pairs": len(pairs),
         }
