@@ -22,8 +22,10 @@ inversion: true          # DDIM-invert the inputs for the starting noise (spec E
 steps: 100               # diffusion steps; fewer = respaced DDIM (faster, see README)
 invert_from: 0           # DDIM inversion starts at this chain index (0: the released code; k >= 1
                          # starts from sqrt(abar_k) x0, skipping the t=0 call)
-keep_input: false        # inpaint: the pure zones are the input's own frames at every step, so
-                         # only the transition is generated (false: the released code)
+keep_input: true         # inpaint: the pure zones are the input's own frames at every step, so
+                         # only the transition is generated and your frames come back unchanged
+                         # (false: the released code, which regenerates them; see
+                         # reports/pretrained/README.md for what each measures)
 spacing: ddim            # respacing of fewer steps: ddim (every k-th step, the reference) | even
 seed: 0
 repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition

@@ -22,7 +22,8 @@ steps: 100
 invert_from: 0           # DDIM inversion starts at this chain index (0: the released code; k >= 1
                          # starts from sqrt(abar_k) x0, skipping the t=0 call)
 keep_input: false        # inpaint: the pure zones are the input's own frames at every step, so
-                         # only the transition is generated (false: the released code)
+                         # only the transition is generated (false: the released code and the
+                         # paper's protocol; blend's default is true: pass it to measure that)
 spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even
 overlap: 30
 schedule:                # +schedule=linear|ease|ease2|constant

@@ -11,3 +11,4 @@ blend_preview:             # after each validation, one pair's blend strip (PNG;
   dirpath: ${paths.output_dir}/previews
   steps: 10
   every: 1
+  keep_input: true         # as blend makes it
