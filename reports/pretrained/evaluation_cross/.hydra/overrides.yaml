@@ -1,0 +1,12 @@
+- ckpt_path=/work/main/local/runs/zoo_smooth/checkpoints/step0005000.ckpt
+- fid_ckpt=/work/main/local/runs/mainjob/checkpoints/last.ckpt
+- settings=[cross]
+- methods=[ours_ddim]
+- steps=20
+- repetitions=3
+- pairs.category=walk_run
+- pairs.n_per_skel=1
+- probes=false
+- groundtruth=false
+- keep_input=true
+- threads=1
