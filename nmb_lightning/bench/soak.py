@@ -30,7 +30,7 @@ def _rss_mb() -> float:
 def _current_mb() -> float:
     """Resident memory now (Linux /proc; the peak elsewhere)."""
     try:
-        pages = int(open("/proc/self/statm").read().split()[1])
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
     except OSError:
         return _rss_mb()
     import os

@@ -30,13 +30,15 @@ class LoadedModel:
         return self.config.max_joints
 
     def open_cache(
-        self, override: str | Path | None = None, *, required: bool = False
+        self, override: str | Path | None = None, *, required: bool = False, zoo: bool = True
     ) -> MotionCache | None:
         """The dataset cache: ``override``, else the training cache where the checkpoint says
         it was. None when that is gone and the checkpoint can do without it (it carries its
-        characters' statistics); ``required`` (cached clips, evaluation) makes that an error."""
+        characters' statistics); ``required`` (cached clips, evaluation) makes that an error.
+        A shipped zoo model's zoo cache is built on first use unless ``zoo`` is false (BVH
+        files alone need none)."""
         where = override or self.config.cache_dir
-        if where is None and self.config.source.get("zoo_seed") is not None:
+        if where is None and zoo and self.config.source.get("zoo_seed") is not None:
             where = _zoo_cache(int(self.config.source["zoo_seed"]), self.config.embedder)
         if where is not None and (override or Path(where).exists()):
             try:

@@ -473,7 +473,8 @@ class BlendEngine:
         """``project(i, x)`` for DDIM sampling that keeps the inputs' pure zones: after step
         i, those frames become the input's inversion state of level ᾱ_{i-1} (the clean input
         after the last step); the transition is left to the model. Rows follow ``x_T``'s."""
-        known = torch.zeros((self._n_states(plans), *x_T.shape), dtype=x_T.dtype)
+        n_states = max(len(st) for p in plans for st in p.states.values())
+        known = torch.zeros((n_states, *x_T.shape), dtype=x_T.dtype)
         mask = torch.zeros(x_T.shape[:2], dtype=torch.bool)
         row = 0
         for p in plans:
@@ -495,10 +496,6 @@ class BlendEngine:
             return torch.where(mask, known[i], x)
 
         return project
-
-    @staticmethod
-    def _n_states(plans: list[_Plan]) -> int:
-        return max(len(st) for p in plans for st in p.states.values())
 
     def _aligned_noise(
         self, x_T: torch.Tensor, inv: dict, tl: Timeline, alpha: np.ndarray

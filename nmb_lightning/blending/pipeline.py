@@ -76,7 +76,9 @@ def load_subjects(
     """Clip references resolved for this model: cached clips need its dataset cache
     (``cache_dir`` or where training left it); BVH files need only the checkpoint, whose
     trained characters keep their training normalisation."""
-    cache = model.open_cache(cache_dir)
+    # BVH files alone need no cache: a shipped zoo model then does not build its zoo
+    files_only = all(Path(s).suffix.lower() == ".bvh" for s in specs)
+    cache = model.open_cache(cache_dir, zoo=not files_only)
     trained = model.config.characters or (cache_stats(cache) if cache is not None else {})
     if side_cache_root is None:  # prepared BVH folders: beside the data, else the outputs
         data = Path(model.config.data_dir) if model.config.data_dir else None

@@ -414,7 +414,10 @@ def preprocess(
         or (old_manifest is None or old_manifest.get("characters") != good)
     )
     manifest = build_manifest(settings, raw_dir, subset, results, good)
-    manifest["files"] = file_index(out_dir)
+    # every file's size and digest: read again only when this run wrote something (the
+    # DataModule runs this before each training, then checks the digests itself)
+    kept = (old_manifest or {}).get("files")
+    manifest["files"] = kept if kept and not changed else file_index(out_dir)
     if (
         changed
         or old_manifest is None

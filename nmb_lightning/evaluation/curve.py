@@ -69,14 +69,11 @@ def _at_step(values: dict[int, float], step: int) -> float:
 
 def inference_options(overrides: list[str]) -> dict:
     """``invert_from`` / ``keep_input`` of evaluate overrides, for the diagnostics too."""
-    opts = {}
-    for o in overrides:
-        key, _, value = o.partition("=")
-        if key == "invert_from":
-            opts["invert_from"] = int(value)
-        elif key == "keep_input":
-            opts["keep_input"] = value.strip().lower() in ("true", "1", "yes")
-    return opts
+    from omegaconf import OmegaConf
+
+    given = OmegaConf.from_dotlist(list(overrides))
+    types = {"invert_from": int, "keep_input": bool}
+    return {k: cast(given[k]) for k, cast in types.items() if k in given}
 
 
 def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: list[str]) -> dict:

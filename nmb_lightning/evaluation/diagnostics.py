@@ -86,7 +86,11 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
     shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
     tgt_pos = positions_from_features(tgt.features)
     zones = [(out[:s], ref_pos[:s]), (out[e:], tgt_pos[e - res.timeline.tgt_s :])]
-    pure = [_rr_jerk(o) / _rr_jerk(x) for o, x in zones if len(o) >= 4 and _rr_jerk(x) > 0]
+    pure = []
+    for o, x in zones:
+        real_jerk = _rr_jerk(x) if len(o) >= 4 else 0.0
+        if real_jerk > 0:
+            pure.append(_rr_jerk(o) / real_jerk)
     return {
         "t0_error": t0_error(engine, [ref, tgt]),
         "t0_error_zero_input": t0_error(engine, [ref, tgt], zero_input=True),

@@ -55,7 +55,9 @@ class BlendPreview(L.Callback):
         cache = getattr(trainer.datamodule, "cache", None) if trainer.datamodule else None
         if cache is None:
             return
-        pair = self.pair or next(iter(make_pairs(cache, "in_skel", "walk_run", n_per_skel=1)), None)
+        if self.pair is None:  # chosen once: every validation previews the same pair
+            self.pair = next(iter(make_pairs(cache, "in_skel", "walk_run", n_per_skel=1)), None)
+        pair = self.pair
         if pair is None:
             return
         path = self.dirpath / f"step{trainer.global_step:07d}.png"

@@ -48,7 +48,7 @@ def export_weights(ckpt: str | Path, out: str | Path, record: dict | None = None
     """A training checkpoint → a shipped model: the network's weights (``net.*``; no optimiser,
     no RNG states) and its inference config without this machine's paths, written atomically.
     ``record``: plain data describing the run (config, commit, wall time)."""
-    from ..utils.fs import atomic_path
+    from ..utils.fs import atomic_torch_save
 
     ckpt = torch.load(Path(ckpt), map_location="cpu", weights_only=True)
     nmb = dict(ckpt["nmb"])
@@ -56,7 +56,7 @@ def export_weights(ckpt: str | Path, out: str | Path, record: dict | None = None
     data = ckpt.get("datamodule_hyper_parameters") or {}
     if data.get("raw_dir") == "zoo":  # cached zoo clips: the zoo is regenerated on first use
         nmb["source"] = {**(nmb.get("source") or {}), "zoo_seed": int(data.get("zoo_seed", 0))}
-    state = {k: v.clone() for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
+    state = {k: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
     payload = {
         "state_dict": state,
         "nmb": nmb,
@@ -64,8 +64,7 @@ def export_weights(ckpt: str | Path, out: str | Path, record: dict | None = None
         "global_step": ckpt.get("global_step"),
     }
     out = Path(out)
-    with atomic_path(out) as tmp:
-        torch.save(payload, tmp)
+    atomic_torch_save(payload, out)
     return out
 
 

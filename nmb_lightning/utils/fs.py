@@ -79,6 +79,20 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def atomic_torch_save(obj, path: str | os.PathLike) -> None:
+    """``torch.save`` atomically; serialised in memory first, because torch's zip writer turns
+    a failed write (a full disk) into a RuntimeError where a plain write raises the OSError
+    that :func:`atomic_path` names."""
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(buf.getbuffer())
+
+
 def atomic_write_text(path: str | os.PathLike, text: str, encoding: str = "utf-8") -> None:
     """Write ``text`` to ``path`` atomically."""
     with atomic_path(path) as tmp:

@@ -214,8 +214,5 @@ def test_committed_evaluation_tables_rebuild_from_their_records():
     assert runs, "no committed evaluation records"
     for path in runs:
         rec = json.loads(path.read_text())
-        # a record of uncommitted code is refused unless UNTRACED.md beside it says what the
-        # uncommitted change was (the record keeps its true label)
-        assert rec["git"], path
-        assert "+dirty" not in rec["git"] or (path.parent / "UNTRACED.md").is_file(), path
+        assert rec["git"] and "+dirty" not in rec["git"], path
         assert render(rec) + "\n" == (path.parent / "metrics.md").read_text(), path
