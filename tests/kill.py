@@ -28,23 +28,26 @@ def install(moment: str, n: int) -> None:
 
         NMBLitModule.on_train_batch_end = on_train_batch_end
     elif moment == "save":
+        import io
+
         import torch
 
         from nmb_lightning.lit import checkpoint_io
+        from nmb_lightning.utils import fs
 
-        class _Torch:  # checkpoint_io's torch, whose save counts and dies on the n-th
-            saves = 0
+        saves = [0]
 
-            def __getattr__(self, name):
-                return getattr(torch, name)
+        def atomic_torch_save(obj, path):  # the real atomic write; dies on the n-th before rename
+            saves[0] += 1
+            if saves[0] < n:
+                return fs.atomic_torch_save(obj, path)
+            buf = io.BytesIO()
+            torch.save(obj, buf)
+            with fs.atomic_path(path) as tmp:
+                tmp.write_bytes(buf.getbuffer())
+                _die()
 
-            def save(self, obj, f, *args, **kwargs):
-                torch.save(obj, f, *args, **kwargs)
-                _Torch.saves += 1
-                if _Torch.saves == n:
-                    _die()
-
-        checkpoint_io.torch = _Torch()
+        checkpoint_io.atomic_torch_save = atomic_torch_save
     elif moment == "writes":
         from nmb_lightning.data import preprocess
 
