@@ -112,6 +112,11 @@ def write_pairs(folder: Path, pairs: list[tuple[str, str]]) -> None:
 
 def read_pairs(folder: Path) -> list[tuple[str, str]]:
     """Pairs from ``folder/ref.txt`` and ``folder/tgt.txt`` (same number of lines)."""
+    for name in ("ref.txt", "tgt.txt"):
+        if not (folder / name).is_file():
+            raise ValueError(
+                f"{folder / name}: no such pairs file (pairs.dir holds <setting>/ref.txt, tgt.txt)"
+            )
     refs = [ln.strip() for ln in (folder / "ref.txt").read_text().splitlines() if ln.strip()]
     tgts = [ln.strip() for ln in (folder / "tgt.txt").read_text().splitlines() if ln.strip()]
     if len(refs) != len(tgts):

@@ -100,7 +100,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     out = Path(cfg.out_dir)
     p = cfg.pairs
     lists = {}
-    for kind in ("in_skel", "x_skel"):
+    needed = {"in_skel" if s == "in_skel" else "x_skel" for s in cfg.settings}
+    for kind in sorted(needed):  # a pairs dir need only hold the lists its settings read
         if p.dir:
             lists[kind] = read_pairs(Path(p.dir) / kind)
         else:
