@@ -26,6 +26,8 @@ keep_input: true         # inpaint: the pure zones are the input's own frames at
                          # only the transition is generated and your frames come back unchanged
                          # (false: the released code, which regenerates them; see
                          # reports/pretrained/README.md for what each measures)
+feather: 0               # with keep_input: the inputs also guide the transition's first and last
+                         # N frames (weight falling from each seam) at every step but the last
 spacing: ddim            # respacing of fewer steps: ddim (every k-th step, the reference) | even
 seed: 0
 repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition

@@ -24,6 +24,8 @@ invert_from: 0           # DDIM inversion starts at this chain index (0: the rel
 keep_input: false        # inpaint: the pure zones are the input's own frames at every step, so
                          # only the transition is generated (false: the released code and the
                          # paper's protocol; blend's default is true: pass it to measure that)
+feather: 0               # with keep_input: the inputs also guide the transition's first and last
+                         # N frames (weight falling from each seam) at every step but the last
 spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even
 overlap: 30
 schedule:                # +schedule=linear|ease|ease2|constant

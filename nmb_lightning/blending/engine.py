@@ -147,12 +147,17 @@ class BlendEngine:
         spacing: str = "ddim",
         invert_from: int = 0,
         keep_input: bool = False,
+        feather: int = 0,
     ):
         """``invert_from`` = k ≥ 1 starts DDIM inversion at chain index k from √ᾱ_k·x0 (0:
         the released code, from the clean clip). ``keep_input``: the pure zones are not
         generated but put back at every sampling step as the input's inversion states (motion
         in-betweening by inpainting), so only the transition is generated and the user's own
-        frames come back unchanged (in-skeleton: both zones; cross: the reference's)."""
+        frames come back unchanged (in-skeleton: both zones; cross: the reference's).
+        ``feather`` = w > 0 (with ``keep_input``): the inputs' states also enter the first and
+        last w transition frames, weighted down linearly away from each seam, at every step but
+        the last (which keeps the pure zones exactly and leaves the transition generated), so
+        the transition is drawn towards the frames it must meet."""
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
@@ -161,6 +166,9 @@ class BlendEngine:
         if invert_from < 0:
             raise BlendError(f"invert_from must be >= 0, got {invert_from}")
         self.invert_from, self.keep_input = int(invert_from), bool(keep_input)
+        if feather < 0:
+            raise BlendError(f"feather must be >= 0 frames, got {feather}")
+        self.feather = int(feather)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
@@ -472,28 +480,41 @@ class BlendEngine:
     def _projector(self, plans: list[_Plan], x_T: torch.Tensor):
         """``project(i, x)`` for DDIM sampling that keeps the inputs' pure zones: after step
         i, those frames become the input's inversion state of level ᾱ_{i-1} (the clean input
-        after the last step); the transition is left to the model. Rows follow ``x_T``'s."""
+        after the last step); the transition is left to the model, except with
+        :attr:`feather` (see the constructor). Rows follow ``x_T``'s."""
         n_states = max(len(st) for p in plans for st in p.states.values())
         known = torch.zeros((n_states, *x_T.shape), dtype=x_T.dtype)
-        mask = torch.zeros(x_T.shape[:2], dtype=torch.bool)
+        hard = torch.zeros(x_T.shape[:2], dtype=torch.bool)  # the pure zones
+        weight = torch.zeros(x_T.shape[:2], dtype=x_T.dtype)  # 1 on them, the feather's ramp
         row = 0
         for p in plans:
             tl, reps = p.timeline, p.job.repetitions
             s, e = tl.transition
-            for role, (lo, hi, off) in (("ref", (0, s, 0)), ("tgt", (e, tl.n_out, tl.tgt_s))):
+            w = min(self.feather, (e - s) // 2)
+            ramp = torch.arange(w, 0, -1, dtype=x_T.dtype) / (w + 1)  # falls from the seam
+            for role, lo, hi, off in (("ref", 0, s, 0), ("tgt", e, tl.n_out, tl.tgt_s)):
                 if role not in p.states or hi <= lo:
                     continue
                 st = p.states[role]  # (N+1, T_clip, J, 13)
-                clean = st[0]
-                zone = torch.cat([clean[None], st[:-1]], 0)[:, lo - off : hi - off]
-                n_j = zone.shape[2]
-                known[:, row : row + reps, lo:hi, :n_j] = zone[:, None].cpu()
-                mask[row : row + reps, lo:hi] = True
+                # the zone and the w transition frames beside it (the clip covers them)
+                a, b = (lo, hi + w) if role == "ref" else (lo - w, hi)
+                zone = torch.cat([st[0][None], st[:-1]], 0)[:, a - off : b - off]
+                known[:, row : row + reps, a:b, : zone.shape[2]] = zone[:, None].cpu()
+                hard[row : row + reps, lo:hi] = True
+                weight[row : row + reps, lo:hi] = 1.0
+                if w:
+                    side = slice(hi, hi + w) if role == "ref" else slice(lo - w, lo)
+                    weight[row : row + reps, side] = ramp if role == "ref" else ramp.flip(0)
             row += reps
-        known, mask = known.to(x_T.device), mask.to(x_T.device)[..., None, None]
+        known = known.to(x_T.device)
+        hard = hard.to(x_T.device)[..., None, None]
+        weight = weight.to(x_T.device)[..., None, None]
+        soft = bool(self.feather)
 
         def project(i: int, x: torch.Tensor) -> torch.Tensor:
-            return torch.where(mask, known[i], x)
+            if soft and i > 0:
+                return weight * known[i] + (1 - weight) * x
+            return torch.where(hard, known[i], x)
 
         return project
 

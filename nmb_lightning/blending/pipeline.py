@@ -49,8 +49,10 @@ def make_engine(
     spacing: str = "ddim",
     invert_from: int = 0,
     keep_input: bool = False,
+    feather: int = 0,
 ) -> BlendEngine:
-    """The engine of a loaded model; ``invert_from`` / ``keep_input``: see :class:`BlendEngine`."""
+    """The engine of a loaded model; ``invert_from`` / ``keep_input`` / ``feather``: see
+    :class:`BlendEngine`."""
     c = model.config
     return BlendEngine(
         model.net,
@@ -62,6 +64,7 @@ def make_engine(
         spacing=spacing,
         invert_from=invert_from,
         keep_input=keep_input,
+        feather=feather,
     )
 
 

@@ -21,6 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--invert-from", type=int, default=0, help="inversion's first index")
     parser.add_argument("--keep-input", action="store_true", help="inpaint the pure zones")
+    parser.add_argument("--feather", type=int, default=0, help="with --keep-input: frames")
     parser.add_argument(
         "--files",
         nargs="+",
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
                     args.seed,
                     args.invert_from,
                     args.keep_input,
+                    args.feather,
                 )
                 for row in rec["per_pair"]:
                     named.append((f"{ckpt}: {row['folder']}", {**row, "pairs": 1}))
@@ -62,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
                         args.seed,
                         args.invert_from,
                         args.keep_input,
+                        args.feather,
                     ),
                 )
             )

@@ -68,11 +68,12 @@ def _at_step(values: dict[int, float], step: int) -> float:
 
 
 def inference_options(overrides: list[str]) -> dict:
-    """``invert_from`` / ``keep_input`` of evaluate overrides, for the diagnostics too."""
+    """``invert_from`` / ``keep_input`` / ``feather`` of evaluate overrides, for the diagnostics
+    too."""
     from omegaconf import OmegaConf
 
     given = OmegaConf.from_dotlist(list(overrides))
-    types = {"invert_from": int, "keep_input": bool}
+    types = {"invert_from": int, "keep_input": bool, "feather": int}
     return {k: cast(given[k]) for k, cast in types.items() if k in given}
 
 

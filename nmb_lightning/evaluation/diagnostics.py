@@ -17,7 +17,12 @@ For in-skeleton pairs blended with DDIM inversion (the paper's setting):
   two input clips (1: as smooth as real motion);
 - ``pure_jerk_ratio``: jerk (mean ‖Δ³‖ of root-relative positions) of the output's two pure
   zones over the same frames of the inputs, averaged: whether the round trip (invert, then
-  sample) itself shakes (1: the input's own motion).
+  sample) itself shakes (1: the input's own motion);
+- ``seam_ratio``: the larger of the two steps where the transition meets the pure zones
+  (‖p(t) − p(t−1)‖ of root-relative positions at the transition's first frame and at the frame
+  after its last) over the inputs' median frame step: a pop a viewer sees at a seam (1: a
+  step like any of the input's). The paper's jerk window, the transition itself, leaves both
+  seams out.
 
 ``python -m nmb_lightning.commands.diagnostics CKPT [CKPT ...] [--steps 20] [--pairs 8]``
 prints one row per checkpoint (a learning curve when given a run's step checkpoints).
@@ -44,6 +49,7 @@ FIELDS = (
     "jitter",
     "jitter_ratio",
     "pure_jerk_ratio",
+    "seam_ratio",
 )
 
 
@@ -99,7 +105,22 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
         "jitter": shake,
         "jitter_ratio": shake / real if real > 0 else float("nan"),
         "pure_jerk_ratio": float(np.mean(pure)) if pure else float("nan"),
+        "seam_ratio": seam_ratio(out, [ref_pos, tgt_pos], s, e),
     }
+
+
+def seam_ratio(out: np.ndarray, inputs: list[np.ndarray], s: int, e: int) -> float:
+    """Largest step at the seams s−1→s and e−1→e of ``out`` (T, J, 3) over the median
+    frame step of ``inputs``; all root-relative."""
+
+    def steps(p: np.ndarray) -> np.ndarray:
+        rr = (p - p[:, :1]).reshape(len(p), -1)
+        return np.linalg.norm(np.diff(rr, axis=0), axis=-1)
+
+    typical = float(np.median(np.concatenate([steps(x) for x in inputs])))
+    d = steps(out)
+    jumps = [d[k - 1] for k in (s, e) if 1 <= k <= len(d)]
+    return float(max(jumps) / typical) if jumps and typical > 0 else float("nan")
 
 
 def _rr_jerk(positions: np.ndarray) -> float:
@@ -130,6 +151,7 @@ def diagnose_checkpoint(
     seed: int = 0,
     invert_from: int = 0,
     keep_input: bool = False,
+    feather: int = 0,
 ) -> dict:
     """:func:`diagnose` on a checkpoint's first ``n_pairs`` in-skeleton walk→run pairs, with
     the engine's inference options (:class:`~nmb_lightning.blending.engine.BlendEngine`)."""
@@ -141,7 +163,7 @@ def diagnose_checkpoint(
     pairs = make_pairs(cache, "in_skel", "walk_run")[:n_pairs]
     if not pairs:
         raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
-    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input)
+    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input, feather=feather)
     return diagnose(engine, cache, pairs, steps, seed)
 
 
@@ -165,6 +187,7 @@ def diagnose_files(
     seed: int = 0,
     invert_from: int = 0,
     keep_input: bool = False,
+    feather: int = 0,
 ) -> dict:
     """:func:`blend_figures` of in-skeleton blends of BVH files (``path[@start:stop]`` specs;
     the clips users bring, e.g. characters the model never saw), each blend's GIF and BVH
@@ -172,7 +195,7 @@ def diagnose_files(
     from ..blending import blend_clips, load_checkpoint, make_engine
 
     model = load_checkpoint(ckpt)
-    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input)
+    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input, feather=feather)
     rows = []
     for k, (r, t) in enumerate(pairs):
         (rp, rr), (tp, tr) = parse_clip_spec(r), parse_clip_spec(t)
@@ -205,16 +228,18 @@ def render(record: dict) -> str:
 def format_rows(named: list[tuple[str, dict]]) -> str:
     lines = [
         "| checkpoint | pairs | t=0 error | t=0 error, input zeroed | inverted noise std | "
-        "pure-ref error | jitter | jitter ratio | pure-zone jerk ratio |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "pure-ref error | jitter | jitter ratio | pure-zone jerk ratio | seam ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in named:
         # fields absent from records written before they existed: "–"
         zeroed, pure = d.get("t0_error_zero_input"), d.get("pure_jerk_ratio")
+        seam = d.get("seam_ratio")
         lines.append(
             f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | "
             f"{'–' if zeroed is None else f'{zeroed:.3f}'} | {d['noise_std']:.2f} | "
             f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} | "
-            f"{'–' if pure is None else f'{pure:.1f}'} |"
+            f"{'–' if pure is None else f'{pure:.1f}'} | "
+            f"{'–' if seam is None else f'{seam:.1f}'} |"
         )
     return "\n".join(lines)

@@ -56,6 +56,23 @@ def test_keep_input_in_a_batch_keeps_each_jobs_own_frames(tiny_model, walk_run):
     np.testing.assert_allclose(b.features, alone.features, atol=2e-4, rtol=1e-4)
 
 
+def test_feather_keeps_the_pure_zones_and_changes_only_the_transition(tiny_model, walk_run):
+    """feather=w: the pure zones are still the input's own, the transition is another one;
+    feather=0 is keep_input unchanged."""
+    ref, tgt = walk_run
+    hard = make_engine(tiny_model, keep_input=True).blend(ref, tgt, overlap=20, steps=5)
+    zero = make_engine(tiny_model, keep_input=True, feather=0).blend(ref, tgt, overlap=20, steps=5)
+    np.testing.assert_array_equal(zero.features, hard.features)
+    soft = make_engine(tiny_model, keep_input=True, feather=8).blend(ref, tgt, overlap=20, steps=5)
+    s, e = soft.timeline.transition
+    out = soft.features[0]
+    np.testing.assert_allclose(out[:s], ref.features[:s], atol=1e-4, rtol=1e-4)
+    np.testing.assert_allclose(out[e:], tgt.features[e - soft.timeline.tgt_s :], atol=1e-4)
+    assert np.abs(out[s:e] - hard.features[0][s:e]).max() > 1e-3
+    with pytest.raises(BlendError, match="feather"):
+        make_engine(tiny_model, keep_input=True, feather=-1)
+
+
 def test_invert_from_skips_the_calls_below_it(tiny_model, walk_run):
     ref, tgt = walk_run
     calls = {}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nmb_lightning.commands.diagnostics import main
-from nmb_lightning.evaluation.diagnostics import FIELDS, jitter
+from nmb_lightning.evaluation.diagnostics import FIELDS, jitter, seam_ratio
 
 
 def test_jitter_is_zero_for_uniform_motion_and_grows_with_noise():
@@ -70,3 +70,15 @@ def test_diagnostics_of_bvh_files_blend_them_and_name_each_pair(tiny_run, tmp_pa
         assert r["jitter_ratio"] > 0 and np.isfinite(r["jitter_ratio"])
     with pytest.raises(SystemExit):
         main([str(tiny_run["ckpt"]), "--files", str(walk)])  # an unpaired file
+
+
+def test_seam_ratio_sees_a_pop_the_transition_window_leaves_out():
+    """A clip moving one unit per frame: a copy has ratio 1; a jump of 5 units where the
+    transition starts gives 6 (the step there over the typical step)."""
+    t = np.arange(40, dtype=float)
+    clip = np.zeros((40, 2, 3))
+    clip[:, 1, 0] = t  # the child joint walks away from the root, 1 per frame
+    assert seam_ratio(clip, [clip], 10, 30) == pytest.approx(1.0)
+    popped = clip.copy()
+    popped[10:30, 1, 0] += 5.0  # the transition [10, 30) displaced: a pop at 10 and at 30
+    assert seam_ratio(popped, [clip], 10, 30) == pytest.approx(6.0)
