@@ -80,7 +80,7 @@ def test_fast_dev_run_variants(cache, tmp_path, variant):
     cfg = (tmp_path / "run" / "config.yaml").read_text()
     if variant[0].startswith("+ablation"):
         assert f"ablation: {variant[0].split('=')[1]}" in cfg
-    if variant == ["model=anytop"]:
+    if variant[0] == "model=anytop":  # the unconditioned baseline: no semantic encoder
         assert "kind: anytop" in cfg
 
 
