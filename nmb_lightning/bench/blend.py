@@ -203,3 +203,66 @@ def _blend_once(threads: int, out) -> None:
 
 def _peak_rss_gb(threads: int) -> float:
     return float(in_fresh_process(_blend_once, threads))
+
+
+@register("shipped")
+def bench_shipped(repeats: int = 3) -> list[Result]:
+    """Issue 26's figure: a 20-step zoo blend (Wolf walk → run, blend's defaults: keep_input,
+    overlap 30) with the shipped ``pretrained:zoo`` model, per stage and in all, and the same
+    blend through the command in a fresh process (loading, cache, BVH and GIF included)."""
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    import torch
+
+    from ..blending import features_to_motion, load_checkpoint, make_engine
+    from ..blending.subjects import cached_subject
+
+    threads = int(os.environ.get("NMB_BENCH_BLEND_THREADS", "2"))
+    torch.set_num_threads(threads)
+    model = load_checkpoint("pretrained:zoo")
+    cache = model.open_cache(required=True)  # the zoo cache, built on first use
+    ref, tgt = (cached_subject(cache, "Wolf", s) for s in ("Wolf___Walk_0", "Wolf___Run_0"))
+    engine = make_engine(model, keep_input=True)
+    engine.blend(ref, tgt, overlap=OVERLAP, steps=2)  # warm-up
+    model_s, export_s = [], []
+    for _ in range(max(repeats, 1)):
+        res = engine.blend(ref, tgt, overlap=OVERLAP, steps=20)
+        t0 = time.perf_counter()
+        features_to_motion(res.features[0], ref.character, frame_time=ref.frame_time)
+        export_s.append(time.perf_counter() - t0)
+        model_s.append(sum(res.timings.values()))
+    note = f"Wolf walk->run, {ref.n_frames}+{tgt.n_frames}-{OVERLAP} frames, {threads} threads"
+    rows = [
+        time_result("shipped", "20steps/model", model_s, note=note),
+        time_result("shipped", "20steps/export", export_s),
+        time_result(
+            "shipped",
+            "20steps/total",
+            [a + b for a, b in zip(model_s, export_s, strict=True)],
+            note="target <= 15 s",
+        ),
+    ]
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [
+            sys.executable,
+            "-m",
+            "nmb_lightning.blend",
+            "ckpt_path=pretrained:zoo",
+            "ref=Wolf/Wolf___Walk_0",
+            "tgt=Wolf/Wolf___Run_0",
+            "steps=20",
+            f"out_dir={out}",
+        ]
+        t0 = time.perf_counter()
+        env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+        subprocess.run(cmd, check=True, capture_output=True, timeout=900, env=env)
+        wall = time.perf_counter() - t0
+    rows.append(
+        time_result(
+            "shipped", "20steps/command", [wall], note="python -m nmb_lightning.blend, one run"
+        )
+    )
+    return rows
