@@ -13,6 +13,13 @@ from .common import CONFIG_DIR, run_user_task
 
 
 def blend(cfg: DictConfig) -> dict:
+    from ..utils.fs import folder_lock
+
+    with folder_lock(cfg.out_dir):  # a second blend into this folder stops here, in one line
+        return _blend(cfg)
+
+
+def _blend(cfg: DictConfig) -> dict:
     from ..blending import Schedule, blend_clips, load_checkpoint, make_engine, summary_lines
 
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))

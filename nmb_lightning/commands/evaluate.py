@@ -14,10 +14,15 @@ from .common import CONFIG_DIR, run_cli_job, set_threads
 def main(cfg: DictConfig) -> dict | None:
     """Returns the flat metrics (a multirun job records them in done.json)."""
     from ..evaluation.runner import evaluate, flat_metrics
+    from ..utils.fs import folder_lock
+
+    def job() -> dict:
+        with folder_lock(cfg.out_dir):  # a second evaluation into this folder stops at once
+            return flat_metrics(evaluate(cfg))
 
     set_threads(cfg.get("threads"))
     return run_cli_job(
-        lambda: flat_metrics(evaluate(cfg)),
+        job,
         debug=bool(cfg.get("debug_errors")),
         rerun_done=bool(cfg.get("rerun_done")),
     )

@@ -99,6 +99,33 @@ def atomic_write_text(path: str | os.PathLike, text: str, encoding: str = "utf-8
         tmp.write_text(text, encoding=encoding)
 
 
+class FolderBusyError(ValueError):
+    """Another process holds an output folder's lock: a one-line user error."""
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | os.PathLike) -> Iterator[None]:
+    """Hold ``folder/.lock`` for the block, refusing at once when another process holds it:
+    two commands writing one output folder would mix their files (a BVH of one, a GIF of the
+    other), so the second stops before any work instead of waiting or racing."""
+    import fcntl
+
+    path = Path(folder) / ".lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise FolderBusyError(
+                f"{folder}: another process is writing this folder (its lock {path} is held); "
+                "wait for it or pass another out_dir="
+            ) from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 @contextlib.contextmanager
 def file_lock(path: str | os.PathLike) -> Iterator[None]:
     """An exclusive inter-process lock on ``path`` (created if missing), held for the block:

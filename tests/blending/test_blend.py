@@ -157,6 +157,16 @@ def test_cli_blend_and_user_errors(tiny_run, tmp_path):
         assert res.returncode == 2, (needle, res.stderr[-1500:])
         lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
         assert len(lines) == 1 and needle in lines[0], (needle, res.stderr)
+    # a second blend into a folder another blend is writing: refused at once, nothing written
+    from nmb_lightning.utils.fs import folder_lock
+
+    busy = tmp_path / "busy"
+    with folder_lock(busy):
+        res = cli(*cases["unknown schedule"][:3], "steps=3", f"hydra.run.dir={busy}")
+    assert res.returncode == 2, res.stderr[-1500:]
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "another process is writing this folder" in lines[0], res.stderr
+    assert not (busy / "blend.bvh").exists()
 
 
 def test_too_many_joints_and_ranges(tiny_model, tmp_path):
