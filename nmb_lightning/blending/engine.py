@@ -148,6 +148,7 @@ class BlendEngine:
         invert_from: int = 0,
         keep_input: bool = False,
         feather: int = 0,
+        noise_scale: float = 1.0,
     ):
         """``invert_from`` = k ≥ 1 starts DDIM inversion at chain index k from √ᾱ_k·x0 (0:
         the released code, from the clean clip). ``keep_input``: the pure zones are not
@@ -157,7 +158,10 @@ class BlendEngine:
         ``feather`` = w > 0 (with ``keep_input``): the inputs' states also enter the first and
         last w transition frames, weighted down linearly away from each seam, at every step but
         the last (which keeps the pure zones exactly and leaves the transition generated), so
-        the transition is drawn towards the frames it must meet."""
+        the transition is drawn towards the frames it must meet. ``noise_scale``: the
+        standard deviation of the fresh starting noise, where no inverted noise exists (a
+        cross-skeleton blend's target side, retargeting, ``inversion=False``); 1 is the paper's
+        N(0, I), lower values sample at a lower temperature. Inverted noise is never scaled."""
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
@@ -169,6 +173,9 @@ class BlendEngine:
         if feather < 0:
             raise BlendError(f"feather must be >= 0 frames, got {feather}")
         self.feather = int(feather)
+        if not noise_scale >= 0:
+            raise BlendError(f"noise_scale must be >= 0, got {noise_scale}")
+        self.noise_scale = float(noise_scale)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
@@ -332,7 +339,8 @@ class BlendEngine:
                         z_all[2 * k : 2 * k + 2], tl, p.alpha, ref.n_frames, tgt.n_frames
                     ).expand(reps, -1, -1)
                 )
-            x_T = torch.randn((reps, tl.n_out, n_j, 13), generator=p.generator).to(self.device)
+            x_T = torch.randn((reps, tl.n_out, n_j, 13), generator=p.generator)
+            x_T = (x_T * self.noise_scale).to(self.device)
             if p.inverted:
                 x_T = self._aligned_noise(x_T, p.inverted, tl, p.alpha)
             starts.append(x_T)

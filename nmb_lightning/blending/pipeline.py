@@ -50,9 +50,10 @@ def make_engine(
     invert_from: int = 0,
     keep_input: bool = False,
     feather: int = 0,
+    noise_scale: float = 1.0,
 ) -> BlendEngine:
-    """The engine of a loaded model; ``invert_from`` / ``keep_input`` / ``feather``: see
-    :class:`BlendEngine`."""
+    """The engine of a loaded model; ``invert_from`` / ``keep_input`` / ``feather`` /
+    ``noise_scale``: see :class:`BlendEngine`."""
     c = model.config
     return BlendEngine(
         model.net,
@@ -65,6 +66,7 @@ def make_engine(
         invert_from=invert_from,
         keep_input=keep_input,
         feather=feather,
+        noise_scale=noise_scale,
     )
 
 

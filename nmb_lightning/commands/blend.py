@@ -32,6 +32,7 @@ def _blend(cfg: DictConfig) -> dict:
         int(cfg.get("invert_from", 0)),
         bool(cfg.get("keep_input", False)),
         int(cfg.get("feather", 0)),
+        float(cfg.get("noise_scale", 1.0)),
     )
     if cfg.get("progress"):  # machine-readable lines for front ends (the Blender add-on)
         engine.progress = lambda stage, k, n: print(f"progress {stage} {k}/{n}", flush=True)

@@ -73,7 +73,7 @@ def inference_options(overrides: list[str]) -> dict:
     from omegaconf import OmegaConf
 
     given = OmegaConf.from_dotlist(list(overrides))
-    types = {"invert_from": int, "keep_input": bool, "feather": int}
+    types = {"invert_from": int, "keep_input": bool, "feather": int, "noise_scale": float}
     return {k: cast(given[k]) for k, cast in types.items() if k in given}
 
 

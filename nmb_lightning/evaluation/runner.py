@@ -96,6 +96,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         int(cfg.get("invert_from", 0)),
         bool(cfg.get("keep_input", False)),
         int(cfg.get("feather", 0)),
+        float(cfg.get("noise_scale", 1.0)),
     )
     ev = Evaluator(ours, cache, ecfg, anytop, fid)
     out = Path(cfg.out_dir)

@@ -73,6 +73,25 @@ def test_feather_keeps_the_pure_zones_and_changes_only_the_transition(tiny_model
         make_engine(tiny_model, keep_input=True, feather=-1)
 
 
+def test_noise_scale_scales_only_the_fresh_noise(tiny_model, walk_run):
+    """noise_scale: a cross blend's fresh starting noise at that std (0: every repetition the
+    same), an in-skeleton blend (all its noise inverted) unchanged."""
+    ref, tgt = walk_run
+    raven = _subject(tiny_model, "Raven/Raven___Walk_0")
+    cold = make_engine(tiny_model, noise_scale=0.0)
+    out = cold.blend(raven, ref, overlap=15, mode="cross", steps=4, repetitions=2)
+    np.testing.assert_allclose(out.features[0], out.features[1], atol=1e-4)
+    warm = make_engine(tiny_model).blend(
+        raven, ref, overlap=15, mode="cross", steps=4, repetitions=2
+    )
+    assert np.abs(warm.features[0] - warm.features[1]).max() > 1e-3
+    a = make_engine(tiny_model, noise_scale=0.3).blend(ref, tgt, overlap=20, steps=4)
+    b = make_engine(tiny_model).blend(ref, tgt, overlap=20, steps=4)
+    np.testing.assert_array_equal(a.features, b.features)
+    with pytest.raises(BlendError, match="noise_scale"):
+        make_engine(tiny_model, noise_scale=-1.0)
+
+
 def test_invert_from_skips_the_calls_below_it(tiny_model, walk_run):
     ref, tgt = walk_run
     calls = {}
