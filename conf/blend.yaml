@@ -28,8 +28,9 @@ keep_input: true         # inpaint: the pure zones are the input's own frames at
                          # reports/pretrained/README.md for what each measures)
 feather: 0               # with keep_input: the inputs also guide the transition's first and last
                          # N frames (weight falling from each seam) at every step but the last
-noise_scale: 1.0         # std of the fresh starting noise where none is inverted (a cross blend's
-                         # target side, retargeting): 1 = the paper's N(0, I), lower = cooler
+noise_scale: 0.15        # std of a blend's fresh starting noise where none is inverted (a cross
+                         # blend's target side): 1 = the paper's N(0, I); 0.15 measured smoother
+                         # cross blends (reports/pretrained/README.md); retargeting: unchanged
 spacing: ddim            # respacing of fewer steps: ddim (every k-th step, the reference) | even
 seed: 0
 repetitions: 1           # stochastic blends (cross, ddpm): one output per repetition

@@ -26,8 +26,8 @@ keep_input: false        # inpaint: the pure zones are the input's own frames at
                          # paper's protocol; blend's default is true: pass it to measure that)
 feather: 0               # with keep_input: the inputs also guide the transition's first and last
                          # N frames (weight falling from each seam) at every step but the last
-noise_scale: 1.0         # std of the fresh starting noise where none is inverted (a cross blend's
-                         # target side, retargeting): 1 = the paper's N(0, I), lower = cooler
+noise_scale: 1.0         # std of a blend's fresh starting noise where none is inverted (a cross
+                         # blend's target side): 1 = the paper's N(0, I) and protocol; blend: 0.15
 spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even
 overlap: 30
 schedule:                # +schedule=linear|ease|ease2|constant

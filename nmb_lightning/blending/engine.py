@@ -159,9 +159,10 @@ class BlendEngine:
         last w transition frames, weighted down linearly away from each seam, at every step but
         the last (which keeps the pure zones exactly and leaves the transition generated), so
         the transition is drawn towards the frames it must meet. ``noise_scale``: the
-        standard deviation of the fresh starting noise, where no inverted noise exists (a
-        cross-skeleton blend's target side, retargeting, ``inversion=False``); 1 is the paper's
-        N(0, I), lower values sample at a lower temperature. Inverted noise is never scaled."""
+        standard deviation of a blend's fresh starting noise, where no inverted noise exists (a
+        cross-skeleton blend's target side, ``inversion=False``); 1 is the paper's N(0, I),
+        lower values sample at a lower temperature. Inverted noise and retargeting's DDPM chain
+        are never scaled."""
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
@@ -340,7 +341,9 @@ class BlendEngine:
                     ).expand(reps, -1, -1)
                 )
             x_T = torch.randn((reps, tl.n_out, n_j, 13), generator=p.generator)
-            x_T = (x_T * self.noise_scale).to(self.device)
+            if p.mode != "retarget":  # retargeting keeps the paper's DDPM chain as it is
+                x_T = x_T * self.noise_scale
+            x_T = x_T.to(self.device)
             if p.inverted:
                 x_T = self._aligned_noise(x_T, p.inverted, tl, p.alpha)
             starts.append(x_T)
