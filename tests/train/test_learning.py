@@ -14,7 +14,7 @@ from nmb_lightning.model import build_model
 
 from ..conftest import requires_shared
 
-STEPS = 250
+STEPS = 160
 
 
 @requires_shared
@@ -30,7 +30,7 @@ def test_overfits_one_clip(shared_data, tmp_path):
     torch.manual_seed(0)
     module = NMBLitModule(
         build_model(dm.embedding_dim, d=64, layers=2, heads=4, ffn=256, dropout=0.0),
-        optimizer=lambda params: torch.optim.AdamW(params, lr=2e-3),
+        optimizer=lambda params: torch.optim.AdamW(params, lr=4e-3),
     )
     ds = dm.train_set
     ds.random_crop = False
