@@ -495,7 +495,6 @@ class BlendEngine:
         :attr:`feather` (see the constructor). Rows follow ``x_T``'s."""
         n_states = max(len(st) for p in plans for st in p.states.values())
         known = torch.zeros((n_states, *x_T.shape), dtype=x_T.dtype)
-        hard = torch.zeros(x_T.shape[:2], dtype=torch.bool)  # the pure zones
         weight = torch.zeros(x_T.shape[:2], dtype=x_T.dtype)  # 1 on them, the feather's ramp
         row = 0
         for p in plans:
@@ -511,15 +510,14 @@ class BlendEngine:
                 a, b = (lo, hi + w) if role == "ref" else (lo - w, hi)
                 zone = torch.cat([st[0][None], st[:-1]], 0)[:, a - off : b - off]
                 known[:, row : row + reps, a:b, : zone.shape[2]] = zone[:, None].cpu()
-                hard[row : row + reps, lo:hi] = True
                 weight[row : row + reps, lo:hi] = 1.0
                 if w:
                     side = slice(hi, hi + w) if role == "ref" else slice(lo - w, lo)
                     weight[row : row + reps, side] = ramp if role == "ref" else ramp.flip(0)
             row += reps
         known = known.to(x_T.device)
-        hard = hard.to(x_T.device)[..., None, None]
         weight = weight.to(x_T.device)[..., None, None]
+        hard = weight == 1.0  # the pure zones (the ramp stays below 1)
         soft = bool(self.feather)
 
         def project(i: int, x: torch.Tensor) -> torch.Tensor:

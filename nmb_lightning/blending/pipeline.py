@@ -43,6 +43,22 @@ class BlendOutputs:
         )
 
 
+# the engine's inference options a blend/evaluate config may set, with their types
+ENGINE_OPTIONS = {
+    "spacing": str,
+    "invert_from": int,
+    "keep_input": bool,
+    "feather": int,
+    "noise_scale": float,
+}
+
+
+def engine_options(cfg) -> dict:
+    """The :data:`ENGINE_OPTIONS` a config (any mapping) sets, typed: keywords of
+    :func:`make_engine`; options it does not set keep the engine's defaults."""
+    return {k: cast(cfg[k]) for k, cast in ENGINE_OPTIONS.items() if cfg.get(k) is not None}
+
+
 def make_engine(
     model: LoadedModel,
     device: str = "cpu",

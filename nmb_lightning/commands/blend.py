@@ -21,19 +21,12 @@ def blend(cfg: DictConfig) -> dict:
 
 def _blend(cfg: DictConfig) -> dict:
     from ..blending import Schedule, blend_clips, load_checkpoint, make_engine, summary_lines
+    from ..blending.pipeline import engine_options
 
     sched = Schedule(**OmegaConf.to_container(cfg.schedule, resolve=True))
     model = load_checkpoint(cfg.ckpt_path, cfg.device)
     faces = list(cfg.face_joints) if cfg.face_joints else None
-    engine = make_engine(
-        model,
-        cfg.device,
-        cfg.get("spacing", "ddim"),
-        int(cfg.get("invert_from", 0)),
-        bool(cfg.get("keep_input", False)),
-        int(cfg.get("feather", 0)),
-        float(cfg.get("noise_scale", 1.0)),
-    )
+    engine = make_engine(model, cfg.device, **engine_options(cfg))
     if cfg.get("progress"):  # machine-readable lines for front ends (the Blender add-on)
         engine.progress = lambda stage, k, n: print(f"progress {stage} {k}/{n}", flush=True)
     out = blend_clips(

@@ -36,6 +36,11 @@ def main(argv: list[str] | None = None) -> int:
     named = []
     if args.files is not None and len(args.files) % 2:
         parser.error("--files takes pairs: REF TGT [REF TGT ...]")
+    options = {  # the engine's inference options (make_engine's keywords)
+        "invert_from": args.invert_from,
+        "keep_input": args.keep_input,
+        "feather": args.feather,
+    }
     try:
         if args.files:
             for ckpt in args.checkpoints:
@@ -46,9 +51,7 @@ def main(argv: list[str] | None = None) -> int:
                     args.blend_dir,
                     args.steps,
                     args.seed,
-                    args.invert_from,
-                    args.keep_input,
-                    args.feather,
+                    **options,
                 )
                 for row in rec["per_pair"]:
                     named.append((f"{ckpt}: {row['folder']}", {**row, "pairs": 1}))
@@ -62,9 +65,7 @@ def main(argv: list[str] | None = None) -> int:
                         args.pairs,
                         args.cache_dir,
                         args.seed,
-                        args.invert_from,
-                        args.keep_input,
-                        args.feather,
+                        **options,
                     ),
                 )
             )

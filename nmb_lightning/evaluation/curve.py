@@ -68,13 +68,13 @@ def _at_step(values: dict[int, float], step: int) -> float:
 
 
 def inference_options(overrides: list[str]) -> dict:
-    """``invert_from`` / ``keep_input`` / ``feather`` of evaluate overrides, for the diagnostics
-    too."""
+    """The engine options (:func:`~..blending.pipeline.engine_options`) that evaluate
+    overrides set, for the diagnostics too."""
     from omegaconf import OmegaConf
 
-    given = OmegaConf.from_dotlist(list(overrides))
-    types = {"invert_from": int, "keep_input": bool, "feather": int, "noise_scale": float}
-    return {k: cast(given[k]) for k, cast in types.items() if k in given}
+    from ..blending.pipeline import engine_options
+
+    return engine_options(OmegaConf.from_dotlist(list(overrides)))
 
 
 def run_evaluation(ckpt: Path, out: Path, steps: int, fid_ckpt: Path, extra: list[str]) -> dict:

@@ -149,12 +149,10 @@ def diagnose_checkpoint(
     n_pairs: int = 8,
     cache_dir: str | None = None,
     seed: int = 0,
-    invert_from: int = 0,
-    keep_input: bool = False,
-    feather: int = 0,
+    **options,
 ) -> dict:
     """:func:`diagnose` on a checkpoint's first ``n_pairs`` in-skeleton walk→run pairs, with
-    the engine's inference options (:class:`~nmb_lightning.blending.engine.BlendEngine`)."""
+    the engine's inference ``options`` (keywords of :func:`~..blending.make_engine`)."""
     from ..blending import load_checkpoint, make_engine
     from .pairs import make_pairs
 
@@ -163,7 +161,7 @@ def diagnose_checkpoint(
     pairs = make_pairs(cache, "in_skel", "walk_run")[:n_pairs]
     if not pairs:
         raise ValueError(f"{cache.root}: no in-skeleton walk→run pairs")
-    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input, feather=feather)
+    engine = make_engine(model, **options)
     return diagnose(engine, cache, pairs, steps, seed)
 
 
@@ -185,9 +183,7 @@ def diagnose_files(
     out_dir: Path,
     steps: int = 20,
     seed: int = 0,
-    invert_from: int = 0,
-    keep_input: bool = False,
-    feather: int = 0,
+    **options,
 ) -> dict:
     """:func:`blend_figures` of in-skeleton blends of BVH files (``path[@start:stop]`` specs;
     the clips users bring, e.g. characters the model never saw), each blend's GIF and BVH
@@ -195,7 +191,7 @@ def diagnose_files(
     from ..blending import blend_clips, load_checkpoint, make_engine
 
     model = load_checkpoint(ckpt)
-    engine = make_engine(model, invert_from=invert_from, keep_input=keep_input, feather=feather)
+    engine = make_engine(model, **options)
     rows = []
     for k, (r, t) in enumerate(pairs):
         (rp, rr), (tp, tr) = parse_clip_spec(r), parse_clip_spec(t)

@@ -54,6 +54,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     ``cfg.device``; writes ``metrics.json``/``.md`` (and the frames reports draw) into
     ``cfg.out_dir``."""
     from ..blending import Schedule, load_checkpoint, make_engine
+    from ..blending.pipeline import engine_options
     from ..data.cache import save_npz
     from ..utils.fs import atomic_write_text
     from . import (
@@ -89,15 +90,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     fid = None
     if cfg.get("fid_ckpt"):
         fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
-    ours = make_engine(
-        model,
-        cfg.device,
-        spacing,
-        int(cfg.get("invert_from", 0)),
-        bool(cfg.get("keep_input", False)),
-        int(cfg.get("feather", 0)),
-        float(cfg.get("noise_scale", 1.0)),
-    )
+    ours = make_engine(model, cfg.device, **engine_options(cfg))
     ev = Evaluator(ours, cache, ecfg, anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs

@@ -108,34 +108,29 @@ def folder_lock(folder: str | os.PathLike) -> Iterator[None]:
     """Hold ``folder/.lock`` for the block, refusing at once when another process holds it:
     two commands writing one output folder would mix their files (a BVH of one, a GIF of the
     other), so the second stops before any work instead of waiting or racing."""
-    import fcntl
-
     path = Path(folder) / ".lock"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as handle:
+    with contextlib.ExitStack() as held:
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held.enter_context(file_lock(path, wait=False))
         except BlockingIOError:
             raise FolderBusyError(
                 f"{folder}: another process is writing this folder (its lock {path} is held); "
                 "wait for it or pass another out_dir="
             ) from None
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+        yield
 
 
 @contextlib.contextmanager
-def file_lock(path: str | os.PathLike) -> Iterator[None]:
+def file_lock(path: str | os.PathLike, wait: bool = True) -> Iterator[None]:
     """An exclusive inter-process lock on ``path`` (created if missing), held for the block:
-    parallel sweep jobs that find the same data folder empty generate it once, not racing."""
+    parallel sweep jobs that find the same data folder empty generate it once, not racing.
+    ``wait=False``: BlockingIOError at once when another process holds it."""
     import fcntl
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
+        fcntl.flock(handle, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
         try:
             yield
         finally:
