@@ -15,6 +15,8 @@ defaults:
 task_name: train
 seed: 42
 ckpt_path: null        # resume: a checkpoint path (e.g. <run>/checkpoints/last.ckpt)
+init_from: null        # fine-tune: start from these weights (a checkpoint or pretrained:<name>)
+                       # with a fresh optimiser and schedule; its network config must match
 deterministic: false   # torch deterministic algorithms (CPU runs then repeat exactly)
 debug_errors: false    # show tracebacks for user errors
 validate_first: false  # one validation before training (a baseline for the loss curve)

@@ -55,6 +55,31 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     )
 
 
+def _initial_weights(cfg: DictConfig):
+    """The network ``init_from=`` names, loaded before any data work so a wrong path or a
+    foreign file fails first."""
+    from ..blending.checkpoint import load_checkpoint
+
+    return load_checkpoint(cfg.init_from)
+
+
+def _load_initial_weights(module, start, cfg: DictConfig) -> None:
+    """Fine-tuning: copy ``start``'s weights (its averaged ones where it kept them) into the
+    new run's network. The architecture must be the one this run configures; a difference is
+    one line naming the keys, since a partial load would silently train something else."""
+    net = OmegaConf.to_container(cfg.model.net, resolve=True)
+    net.pop("_target_", None)
+    theirs = dict(start.config.net)
+    differ = sorted(
+        k for k in set(net) | set(theirs) if k in net and k in theirs and net[k] != theirs[k]
+    )
+    if differ:
+        said = ", ".join(f"{k}={theirs[k]!r} (this run {net[k]!r})" for k in differ)
+        raise ValueError(f"init_from={cfg.init_from}: its network differs from this run's: {said}")
+    module.net.load_state_dict(start.net.state_dict())
+    print(f"initial weights: {start.path}")
+
+
 def train(cfg: DictConfig) -> dict[str, float]:
     import lightning as L
     from hydra.utils import instantiate
@@ -63,6 +88,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
     if cfg.get("ckpt_path") and not Path(cfg.ckpt_path).is_file():  # before any data work
         raise FileNotFoundError(f"ckpt_path={cfg.ckpt_path}: no such checkpoint file")
+    if cfg.get("ckpt_path") and cfg.get("init_from"):
+        raise ValueError("ckpt_path= resumes a run and init_from= starts a new one: pass one")
+    start = _initial_weights(cfg) if cfg.get("init_from") else None
     L.seed_everything(cfg.seed, workers=True)
     loggers = _instantiate_all(cfg.get("logger"))
     callbacks = _instantiate_all(cfg.get("callbacks"))
@@ -83,6 +111,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
         cfg.model.net.name_dim = datamodule.embedding_dim  # the data decides, never hard-coded
     module = instantiate(cfg.model)
     module.inference_config = inference_config(cfg, datamodule)
+    if start is not None:
+        _load_initial_weights(module, start, cfg)
     out = Path(cfg.paths.output_dir)
     if trainer.is_global_zero:  # DDP ranks share the job's directory
         OmegaConf.save(cfg, out / "config.yaml", resolve=True)

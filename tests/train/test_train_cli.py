@@ -137,6 +137,29 @@ def test_resume_continues_exactly(cache, tmp_path):
     assert lr["last_epoch"] == 6
 
 
+def test_init_from_starts_a_new_run_from_the_weights_and_refuses_another_network(cache, tmp_path):
+    """Fine-tuning: ``init_from=`` loads the weights (checked bit for bit through a step at
+    lr 0), the step count and schedule start afresh; a different network is one line."""
+    common = _deterministic(cache)
+    base = tmp_path / "base"
+    train(base, *common, "trainer.max_steps=3")
+    start = base / "checkpoints/last.ckpt"
+    tuned = tmp_path / "tuned"
+    train(tuned, *common, "trainer.max_steps=1", "model.optimizer.lr=0", f"init_from={start}")
+    before = torch.load(start, weights_only=True)["state_dict"]
+    after = torch.load(tuned / "checkpoints/last.ckpt", weights_only=True)
+    assert after["global_step"] == 1
+    nets = [k for k in before if k.startswith("net.")]
+    assert nets and all(torch.equal(before[k], after["state_dict"][k]) for k in nets)
+    res = train(tmp_path / "other", *common, "model.net.d=16", f"init_from={start}", check=False)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines()[-1] == (
+        f"error: init_from={start}: its network differs from this run's: d=32 (this run 16)"
+    )
+    res = train(tmp_path / "both", *common, f"init_from={start}", f"ckpt_path={start}", check=False)
+    assert res.returncode == 2 and "pass one" in res.stderr
+
+
 def test_sigkill_mid_run_then_resume_matches_uninterrupted(cache, tmp_path):
     common = _deterministic(cache)
     full = tmp_path / "full"
