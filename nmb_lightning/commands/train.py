@@ -166,7 +166,7 @@ def main(cfg: DictConfig) -> dict | None:
 
     def run() -> dict | None:
         return run_cli_job(
-            lambda: train(cfg),
+            lambda: train(_resume_interrupted_job(cfg)),
             debug=bool(cfg.get("debug_errors")),
             rerun_done=bool(cfg.get("rerun_done")),
             is_writer=_is_rank_zero,
@@ -179,6 +179,35 @@ def main(cfg: DictConfig) -> dict | None:
     patch_lightning_for_multirun()
     with isolated_job():
         return run()
+
+
+def _resume_interrupted_job(cfg: DictConfig) -> DictConfig:
+    """A multirun job whose earlier attempt was killed (its driver SIGKILLed, the machine
+    lost) continues from its own ``last.ckpt`` instead of training again from step 0 -- but
+    only when that attempt ran this very config; otherwise the job starts afresh. A finished
+    job never gets here (``done.json``), and ``rerun_done=true`` always starts afresh."""
+    from .common import job_state
+
+    multirun, job_dir = job_state()
+    last = job_dir / "checkpoints" / "last.ckpt"
+    saved = job_dir / "config.yaml"
+    if not multirun or cfg.get("ckpt_path") or cfg.get("rerun_done") or not last.is_file():
+        return cfg
+    if not saved.is_file() or _comparable(OmegaConf.load(saved)) != _comparable(cfg):
+        print(f"{job_dir}: an earlier attempt with another config is there; starting afresh")
+        return cfg
+    print(f"{job_dir}: resuming the interrupted job from {last}")
+    with open_dict(cfg):
+        cfg.ckpt_path = str(last)
+    return cfg
+
+
+def _comparable(cfg: DictConfig) -> dict:
+    """The config as the job wrote it, less what the run itself fills in."""
+    out = OmegaConf.to_container(cfg, resolve=True)
+    out.pop("ckpt_path", None)
+    out.get("model", {}).get("net", {}).pop("name_dim", None)
+    return out
 
 
 def _is_rank_zero() -> bool:

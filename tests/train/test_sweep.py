@@ -5,8 +5,13 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
+
+import pytest
+import torch
 
 from ..conftest import REPO
 
@@ -48,3 +53,132 @@ def test_multirun_with_a_failing_job_and_rerun(tmp_path):
     assert again.returncode == 0
     assert "0: already done" in again.stdout  # job 0 is not trained again
     assert (sweep / "1" / "failed.json").exists()  # job 1 was tried again and failed again
+
+
+def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_path):
+    """The basic launcher runs every job in the driver's process: a SIGKILL at job 0's step 3
+    kills the whole sweep. The same command again resumes job 0 from its step-2 last.ckpt
+    (not from step 0, and not taken as done), runs job 1, and the sweep's report builds."""
+    sweep = tmp_path / "sweep"
+    args = [
+        "nmb_lightning.train",
+        "-m",
+        f"hydra.sweep.dir={sweep}",
+        f"data.data_dir={tmp_path / 'data'}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+        "trainer.max_steps=4",
+        "trainer.val_check_interval=4",
+        "trainer.limit_val_batches=1",
+        "validate_first=false",
+        "logger=none",
+        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "seed=1,2",
+    ]
+    env = {**os.environ, "WANDB_MODE": "offline"}
+    run = [sys.executable, "-m"]
+    killed = subprocess.run(
+        [*run, "tests.kill", "step", "3", *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    job0, job1 = sweep / "0", sweep / "1"
+    assert (job0 / "checkpoints" / "last.ckpt").exists() and not (job0 / "done.json").exists()
+    assert not (job1 / "done.json").exists()
+    again = subprocess.run(
+        [*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
+    )
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert f"{job0}: resuming the interrupted job" in again.stdout
+    assert f"{job1}: resuming" not in again.stdout
+    for job in (job0, job1):
+        ckpt = torch.load(job / "checkpoints" / "last.ckpt", weights_only=True)
+        assert ckpt["global_step"] == 4
+        assert json.loads((job / "job.json").read_text())["state"] == "done"
+        assert "val/loss" in json.loads((job / "done.json").read_text())
+    third = subprocess.run(
+        [*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
+    )
+    assert third.returncode == 0 and third.stdout.count("already done") == 2
+    report = subprocess.run(
+        [
+            *run,
+            "nmb_lightning.report",
+            str(sweep),
+            "--out",
+            str(tmp_path / "reports"),
+            "--no-strip",
+        ],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert report.returncode == 0, report.stderr[-2000:]
+    table = (tmp_path / "reports" / "sweep.md").read_text()
+    losses = [json.loads((j / "done.json").read_text())["val/loss"] for j in (job0, job1)]
+    assert f"| all jobs | 2 | {sum(losses) / 2:.4f} |" in table and "jobs: 2 done" in table
+
+
+@pytest.mark.slow
+def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
+    """hydra/launcher=joblib runs the jobs in worker processes: SIGKILL the driver and its
+    workers (the whole process group, as a lost terminal or a pre-empted node does) once a
+    job has saved a checkpoint; the same command again finishes every job exactly once."""
+    sweep = tmp_path / "sweep"
+    args = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        f"hydra.sweep.dir={sweep}",
+        f"data.data_dir={tmp_path / 'data'}",
+        "data.embedder=zeros",
+        "data.batch_size=4",
+        "model.net.d=32",
+        "model.net.layers=1",
+        "model.net.ffn=64",
+        "trainer.max_steps=20",
+        "trainer.val_check_interval=20",
+        "trainer.limit_val_batches=1",
+        "validate_first=false",
+        "logger=none",
+        "threads=1",
+        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "seed=1,2",
+    ]
+    env = {**os.environ, "WANDB_MODE": "offline"}
+    proc = subprocess.Popen(
+        args,
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.time() + 600
+        while not list(sweep.glob("*/checkpoints/last.ckpt")) and proc.poll() is None:
+            assert time.time() < deadline, "no job saved a checkpoint in 10 min"
+            time.sleep(0.2)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert not list(sweep.glob("*/done.json")), "the sweep ended before it was killed"
+    again = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr[-3000:]
+    resumed = again.stdout.count("resuming the interrupted job")
+    assert resumed >= 1
+    for job in (sweep / "0", sweep / "1"):
+        assert torch.load(job / "checkpoints/last.ckpt", weights_only=True)["global_step"] == 20
+        assert json.loads((job / "job.json").read_text())["state"] == "done"
