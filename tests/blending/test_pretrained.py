@@ -50,3 +50,51 @@ def test_the_shipped_zoo_model_blends_zoo_bvh_files_without_training(tiny_run, t
         model, str(wolf / "__Walk.bvh"), str(wolf / "__Run.bvh"), tmp_path / "out", **FAST
     )
     assert np.isfinite(res.result.features).all() and (tmp_path / "out" / "blend.bvh").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    not (pretrained.HERE / "zoo.pt").is_file(), reason="the shipped zoo model is not built yet"
+)
+def test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache(tmp_path):
+    """A new user's first two ``blend ckpt_path=pretrained:zoo`` commands at once, on an empty
+    data folder: one generates and preprocesses the zoo under the folder's lock, the other
+    waits for it; both blends come out the same (seeded) and the cache passes its digests.
+    ``evaluate`` reaches the zoo cache through the same ``LoadedModel.open_cache``."""
+    import os
+    import subprocess
+    import sys
+
+    from nmb_lightning.data.cache import open_cache
+
+    from ..conftest import REPO
+
+    env = {**os.environ, "NMB_DATA_DIR": str(tmp_path / "data")}
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nmb_lightning.blend",
+                "ckpt_path=pretrained:zoo",
+                "ref=Wolf/Wolf___Walk_0",
+                "tgt=Wolf/Wolf___Run_0",
+                "steps=3",
+                "gif=false",
+                f"hydra.run.dir={tmp_path / name}",
+            ],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name in ("a", "b")
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=900)
+        assert p.returncode == 0, err[-2000:]
+    a, b = ((tmp_path / n / "blend.bvh").read_bytes() for n in ("a", "b"))
+    assert a == b and len(a) > 1000
+    cache = open_cache(tmp_path / "data" / "cache" / "zoo", verify="digest")
+    assert len(cache.characters) == 14
