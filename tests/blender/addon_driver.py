@@ -6,6 +6,7 @@ blender -b --factory-startup --python addon_driver.py -- ZIP PYTHON CKPT CLIP_A 
 
 import builtins
 import json
+import os
 import sys
 
 import addon_utils
@@ -55,14 +56,43 @@ def blend():
 
 
 def snapshot():
-    return sorted(a.name for a in bpy.data.actions), len(scene.timeline_markers)
+    animated = sorted((o.name, o.animation_data is not None) for o in bpy.data.objects)
+    return sorted(a.name for a in bpy.data.actions), len(scene.timeline_markers), animated
 
 
-# a missing checkpoint and a file that is not one: an error report, nothing new in the scene
-for bad in (ckpt + ".missing", zip_path):
-    st.checkpoint = bad
+# a missing checkpoint, a file that is not one, one of the wrong kind (NMB_WRONG_CKPT: another
+# model's Lightning checkpoint): an error report each, nothing new in the scene
+for bad in (ckpt + ".missing", zip_path, os.environ.get("NMB_WRONG_CKPT")):
+    if bad:
+        st.checkpoint = bad
+        before = snapshot()
+        result.setdefault("bad", []).append({"ret": blend(), "unchanged": snapshot() == before})
+st.checkpoint = ckpt
+
+
+def bad_scene(name, **settings):
+    """One wrong choice in the panel: an error report, the scene as it was."""
+    saved = {k: getattr(st, k) for k in settings}
+    for k, v in settings.items():
+        setattr(st, k, v)
     before = snapshot()
-    result.setdefault("bad", []).append({"ret": blend(), "unchanged": snapshot() == before})
+    result.setdefault("bad_scene", {})[name] = {"ret": blend(), "unchanged": snapshot() == before}
+    for k, v in saved.items():
+        setattr(st, k, v)
+
+
+# an armature with no action at all (nothing chosen for it), then given another armature's
+# action (NMB_FOREIGN_CLIP, another character's BVH), then the right armature given it
+bare = bpy.data.objects.new("Bare", bpy.data.armatures.new("Bare"))
+scene.collection.objects.link(bare)
+bad_scene("no_action", ref_armature=bare, ref_action=None)
+if os.environ.get("NMB_FOREIGN_CLIP"):
+    stranger, act_c = load(os.environ["NMB_FOREIGN_CLIP"])
+    act_c.use_fake_user = True
+    bpy.data.objects.remove(stranger, do_unlink=True)
+    bad_scene("bare_with_action", ref_armature=bare)
+    bad_scene("foreign_target", tgt_action=act_c)
+bpy.data.objects.remove(bare, do_unlink=True)
 
 st.checkpoint = ckpt
 before = set(bpy.data.actions)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from nmb_lightning.blender import blender_executable
 from nmb_lightning.blender.addon import build
@@ -40,12 +41,16 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
     zip_path = build(tmp_path / "nmb_blend_addon.zip")
     clips = shared_data / "truebones" / "Chicken"
     out = tmp_path / "result.json"
+    foreign = tmp_path / "other_model.ckpt"  # a Lightning checkpoint of some other model
+    torch.save({"state_dict": {"layer.weight": torch.zeros(2, 2)}, "epoch": 3}, foreign)
     env = {
         **os.environ,
         "BLENDER_USER_CONFIG": str(tmp_path / "profile" / "config"),
         "BLENDER_USER_SCRIPTS": str(tmp_path / "profile" / "scripts"),
         "NMB_DATA_DIR": str(tiny_run["data_dir"]),
         "NMB_LOG_DIR": str(tmp_path / "logs"),
+        "NMB_WRONG_CKPT": str(foreign),
+        "NMB_FOREIGN_CLIP": str(shared_data / "humanoid" / "01_01.bvh"),
     }
     cmd = [
         blender_executable(),
@@ -66,10 +71,19 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
     r = json.loads(out.read_text())
     assert r["enabled"]
     # bad checkpoints: one-line error reports, the scene as it was
-    assert [b["ret"] for b in r["bad"]] == [["ERROR"], ["ERROR"]]
+    assert [b["ret"] for b in r["bad"]] == [["ERROR"]] * 3
     assert all(b["unchanged"] for b in r["bad"])
     assert "checkpoint not found" in r["errors"][0]
     assert "nmb_lightning.blend failed" in r["errors"][1] and "\n" not in r["errors"][1]
+    assert "nmb_lightning.blend failed" in r["errors"][2] and "\n" not in r["errors"][2]
+    assert "carries no model config" in r["errors"][2]
+    # wrong choices in the panel: the armature without an action, another armature's action
+    scenes = r["bad_scene"]
+    assert all(v == {"ret": ["ERROR"], "unchanged": True} for v in scenes.values()), scenes
+    assert r["errors"][3] == "Error: choose the reference and target actions"
+    assert r["errors"][4].startswith("Error: action 'Chicken_Walk' animates bones armature 'Bare'")
+    assert r["errors"][5].startswith("Error: action '01_01' animates bones armature 'Chicken")
+    assert len(r["errors"]) == 6, r["errors"]
     assert r["ret"] == ["FINISHED"], r["errors"]
     assert len(r["new_actions"]) == 1 and r["nla_tracks"] == ["NMB blend"]
     assert r["crossfade_tracks"] == ["crossfade reference", "crossfade target"]

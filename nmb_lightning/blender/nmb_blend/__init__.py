@@ -185,8 +185,29 @@ def _select_only(context, obj):
     context.view_layer.objects.active = obj
 
 
+BONE_PATH = re.compile(r'pose\.bones\["((?:[^"\\]|\\.)*)"\]')
+
+
+def _foreign_action(arm, action) -> str | None:
+    """An action made for another armature would export this one standing still (Blender
+    skips the bones it lacks): refused when most bones it animates are not on ``arm``."""
+    if action is None:
+        return None
+    bones = {m.group(1) for fc in action.fcurves if (m := BONE_PATH.match(fc.data_path))}
+    missing = sorted(bones - set(arm.pose.bones.keys()))
+    if bones and 2 * len(missing) > len(bones):
+        return (
+            f"action '{action.name}' animates bones armature '{arm.name}' does not have "
+            f"({len(missing)} of {len(bones)}, e.g. '{missing[0]}'): choose an action of "
+            f"'{arm.name}'"
+        )
+    return None
+
+
 def _export_bvh(context, arm, action, path: Path, up_axis: str) -> None:
-    """``action`` on ``arm`` (or its rest pose when None) to a Y-up BVH file."""
+    """``action`` on ``arm`` (or its rest pose when None) to a Y-up BVH file; the armature is
+    left as it was, animation data included (none is left behind where there was none)."""
+    had_data = arm.animation_data is not None
     ad = arm.animation_data_create()
     saved = (ad.action, context.view_layer.objects.active, context.scene.frame_current)
     saved_basis = {pb.name: pb.matrix_basis.copy() for pb in arm.pose.bones}
@@ -212,6 +233,8 @@ def _export_bvh(context, arm, action, path: Path, up_axis: str) -> None:
         if saved[0] is None:
             for pb in arm.pose.bones:
                 pb.matrix_basis = saved_basis[pb.name]
+        if not had_data:
+            arm.animation_data_clear()
         context.view_layer.objects.active = saved[1]
         context.scene.frame_set(saved[2])
     if up_axis == "Z":
@@ -431,6 +454,10 @@ class NMB_OT_blend(bpy.types.Operator):
         tgt_arm = st.tgt_armature or st.ref_armature
         if st.tgt_action is None or (st.ref_action is None and st.mode != "retarget"):
             return "choose the reference and target actions"
+        for arm, action in ((st.ref_armature, st.ref_action), (tgt_arm, st.tgt_action)):
+            err = _foreign_action(arm, action)
+            if err:
+                return err
         self.st, self.tgt_arm = st, tgt_arm
         prefs = context.preferences.addons[__name__].preferences
         self.workdir = Path(tempfile.mkdtemp(prefix="nmb_blend_"))
