@@ -31,6 +31,12 @@ def main(argv: list[str] | None = None) -> int:
         ap.add_argument(f"--{f.replace('_', '-')}", type=int, default=getattr(d, f))
     for f in ("coarse_ratio", "pyr_factor", "alpha", "matching_alpha", "noise_sigma"):
         ap.add_argument(f"--{f.replace('_', '-')}", type=float, default=getattr(d, f))
+    ap.add_argument(
+        "--channels",
+        choices=("rotations", "all"),
+        default=d.channels,
+        help="what the source sets on corresponded joints (default: %(default)s, as released)",
+    )
     a = ap.parse_args(argv)
 
     def task() -> int:
@@ -42,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
             a.alpha,
             a.matching_alpha,
             a.noise_sigma,
+            a.channels,
         )
         t0 = time.perf_counter()
         feats, data, pairs = retarget(

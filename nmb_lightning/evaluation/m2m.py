@@ -11,9 +11,18 @@ from the source, then ``num_steps`` rounds of patch nearest-neighbour matching r
 on corresponded channels and ``1 - matching_alpha`` elsewhere, normalised for completeness by
 ``alpha`` + each example patch's best distance) and overlapping patches are averaged.
 
-Our choices where the description leaves room: the channels are our 13 features per joint,
-z-scored with each character's own statistics (so a source joint's channels project onto a
-target joint of another scale), and every channel of a corresponded joint is projected.
+As released (``LinghaoChan/Motion2Motion_codes``): the pyramid's scale is set by the longest
+example (its coarsest level ``coarse_ratio`` x ``patch_size`` frames; the source and the other
+examples at the same ratio, so a short source gets more, coarser levels); levels are
+resampled with half-pixel centres, the first level's initialisation with aligned corners;
+corresponded joints get the source's rotations, and the root's trajectory too only when the
+root is corresponded (the derived correspondence names legs only, as the released mappings).
+
+Where we differ: the channels are our 13 features per joint, z-scored with each character's
+own statistics, not the released raw 6D rotations and root position; our rotation slot of a
+joint holds its parent's local rotation (AnyTop's layout), so the projected rotations are
+those of each corresponded joint's parent. ``channels="all"`` projects every channel of a
+corresponded joint (this module's first version).
 """
 
 from __future__ import annotations
@@ -44,12 +53,19 @@ class M2MConfig:
     """The released code's defaults."""
 
     patch_size: int = 11
-    coarse_ratio: float = 5.0  # coarse level length = coarse_ratio x patch_size frames
+    # the longest example's coarsest level is coarse_ratio x patch_size frames; the source
+    # (and every other example) is scaled by the same ratio, so a source shorter than the
+    # longest example gets a coarser first level and more levels
+    coarse_ratio: float = 5.0
     pyr_factor: float = 0.75
     num_steps: int = 3
     alpha: float = 0.01  # completeness vs. diversity of the patch matching
     matching_alpha: float = 0.85  # weight of corresponded channels in the patch distance
     noise_sigma: float = 10.0
+    # what the source sets on corresponded joints: "rotations" (released: their rotation
+    # channels, and the root's position and velocity when the root is corresponded) or
+    # "all" (every channel of a corresponded joint, this module's first version)
+    channels: str = "rotations"
 
 
 def legs(rec: CharacterRecord) -> dict[str, list[int]]:
@@ -74,11 +90,12 @@ def legs(rec: CharacterRecord) -> dict[str, list[int]]:
 
 
 def derive_correspondence(
-    target: CharacterRecord, source: CharacterRecord
+    target: CharacterRecord, source: CharacterRecord, root: bool = False
 ) -> list[tuple[int, int]]:
-    """(target joint, source joint) pairs: the roots, and each leg the two skeletons share
-    (left/right hip or shoulder down to the feet), joints matched by relative depth along the
-    leg. Raises :class:`CorrespondenceError` when no leg is shared."""
+    """(target joint, source joint) pairs: each leg the two skeletons share (left/right hip or
+    shoulder down to the feet), joints matched by relative depth along the leg, and the roots
+    when ``root`` (the released code's mappings name legs only: the root's trajectory then
+    comes from the examples). Raises :class:`CorrespondenceError` when no leg is shared."""
     lt, ls = legs(target), legs(source)
     shared = [r for r in ROLES if r in lt and r in ls]
     if not shared:
@@ -87,7 +104,7 @@ def derive_correspondence(
             f"{sorted(ls) or 'none'} vs {sorted(lt) or 'none'}); pass the joint pairs in a "
             "correspondence file"
         )
-    pairs = [(0, 0)]
+    pairs = [(0, 0)] if root else []
     for role in shared:
         t, s = lt[role], ls[role]
         for i, tj in enumerate(t):
@@ -113,21 +130,28 @@ def read_correspondence(
         raise CorrespondenceError(f"{path}: not a correspondence file ({exc})") from None
 
 
-def pyramid_lengths(final: int, cfg: M2MConfig) -> list[int]:
-    coarse = min(final, max(cfg.patch_size, round(cfg.coarse_ratio * cfg.patch_size)))
-    lengths = [coarse]
+def pyramid_lengths(final: int, ratio: float, pyr_factor: float) -> list[int]:
+    """Level lengths, coarsest first: ``final`` x ``ratio`` frames (at least 1), each next
+    level ``1 / pyr_factor`` longer (at least one frame), the last one ``final``."""
+    lengths = [max(1, int(np.round(final * ratio)))]
     while lengths[-1] < final:
-        nxt = round(lengths[-1] / cfg.pyr_factor)
-        lengths.append(max(nxt, lengths[-1] + 1))
+        nxt = int(np.round(lengths[-1] / pyr_factor))
+        lengths.append(nxt if nxt > lengths[-1] else lengths[-1] + 1)
     lengths[-1] = final
     return lengths
 
 
-def _resample(x: torch.Tensor, length: int) -> torch.Tensor:
-    """(C, T) -> (C, length), linear."""
+def coarse_ratio(examples_frames: list[int], cfg: M2MConfig) -> float:
+    """The pyramid's scale: the longest example's coarsest level is coarse_ratio x patch."""
+    return cfg.patch_size * cfg.coarse_ratio / max(examples_frames)
+
+
+def _resample(x: torch.Tensor, length: int, align_corners: bool = False) -> torch.Tensor:
+    """(C, T) -> (C, length), linear (half-pixel centres, as the released code resamples
+    its levels; its first level's initialisation uses ``align_corners``)."""
     if x.shape[-1] == length:
         return x
-    return F.interpolate(x[None], size=length, mode="linear", align_corners=True)[0]
+    return F.interpolate(x[None], size=length, mode="linear", align_corners=align_corners)[0]
 
 
 def _patches(x: torch.Tensor, p: int) -> torch.Tensor:
@@ -180,34 +204,59 @@ def m2m(
         raise ValueError(f"no example clip of at least {p} frames")
     src = torch.from_numpy(np.ascontiguousarray(source, dtype=np.float64)).reshape(t_src, -1).T
     src = src.to(dev)
-    channels = j_t * feat
-    proj = torch.zeros(channels, src.shape[0], dtype=torch.float64, device=dev)
-    mask = torch.zeros(channels, dtype=torch.float64, device=dev)
-    for tj, sj in pairs:
-        for f in range(feat):
-            proj[tj * feat + f, sj * feat + f] = 1.0
-            mask[tj * feat + f] = 1.0
+    proj, mask = _projection(pairs, j_t, src.shape[0] // feat, feat, cfg.channels, dev)
     weight = cfg.matching_alpha * mask + (1 - cfg.matching_alpha) * (1 - mask)
-    w = weight[:, None].expand(channels, p).reshape(-1)
-    lengths = pyramid_lengths(t_src, cfg)
+    w = weight[:, None].expand(len(mask), p).reshape(-1)
+    ratio = coarse_ratio([e.shape[1] for e in ex], cfg)
+    lengths = pyramid_lengths(t_src, ratio, cfg.pyr_factor)
+    # each example has its own pyramid at the same ratio, its last len(lengths) levels kept;
+    # one with fewer levels joins from the first level on and drops out once it has none left
+    ex_lengths = [pyramid_lengths(e.shape[1], ratio, cfg.pyr_factor)[-len(lengths) :] for e in ex]
     g = torch.Generator().manual_seed(seed)
     x = None
     for lvl, length in enumerate(lengths):
-        frac = length / t_src  # the examples at this level's time scale
-        level_ex = [_resample(e, max(p, round(e.shape[1] * frac))) for e in ex]
-        ys = torch.cat([_patches(e, p) for e in level_ex])
+        level_ex = [
+            _resample(e, n[lvl]) for e, n in zip(ex, ex_lengths, strict=True) if lvl < len(n)
+        ]
+        ys = torch.cat([_patches(e, p) for e in level_ex if e.shape[1] >= p])
         if lvl == 0:
-            x = _resample(torch.cat(level_ex, dim=1), length)
+            x = _resample(torch.cat(level_ex, dim=1), length, align_corners=True)
             if cfg.noise_sigma > 0:
                 noise = torch.randn(x.shape, generator=g, dtype=x.dtype).to(dev)
                 x = torch.fmod(x + noise * cfg.noise_sigma, 1.0)
         else:
             x = _resample(x, length)
-        s = _resample(src, length)
-        x = proj @ s + (1 - mask)[:, None] * x
-        for _ in range(cfg.num_steps):
-            x = _match(x, ys, w, cfg)
+        x = proj @ _resample(src, length) + (1 - mask)[:, None] * x
+        if length >= p:  # a level shorter than a patch has nothing to match
+            for _ in range(cfg.num_steps):
+                x = _match(x, ys, w, cfg)
     return x.T.reshape(t_src, j_t, feat).cpu().numpy()
+
+
+def _projection(
+    pairs: list[tuple[int, int]], j_t: int, j_s: int, feat: int, channels: str, dev
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(target channels x source channels) 0/1 projection and the target channels it sets.
+    ``rotations``: a pair's 6D rotation slot, and for the root pair its position and
+    velocity too (what the released code sets: rotations, plus the root's trajectory when
+    the root is corresponded); ``all``: every channel of a pair."""
+    from ..motion.features import POS, ROT, VEL
+
+    if channels not in ("rotations", "all"):
+        raise ValueError(f"M2M channels must be 'rotations' or 'all', got {channels!r}")
+    proj = torch.zeros(j_t * feat, j_s * feat, dtype=torch.float64, device=dev)
+    mask = torch.zeros(j_t * feat, dtype=torch.float64, device=dev)
+    for tj, sj in pairs:
+        if channels == "all":
+            slots = list(range(feat))
+        else:
+            slots = list(range(ROT.start, ROT.stop))
+            if tj == 0 and sj == 0:
+                slots += [*range(POS.start, POS.stop), *range(VEL.start, VEL.stop)]
+        for f in slots:
+            proj[tj * feat + f, sj * feat + f] = 1.0
+            mask[tj * feat + f] = 1.0
+    return proj, mask
 
 
 def transfer(
@@ -282,6 +331,7 @@ __all__ = [
     "M2MConfig",
     "derive_correspondence",
     "legs",
+    "coarse_ratio",
     "m2m",
     "pyramid_lengths",
     "read_correspondence",

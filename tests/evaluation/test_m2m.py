@@ -16,6 +16,7 @@ from nmb_lightning.data.stats import normalize
 from nmb_lightning.evaluation.m2m import (
     CorrespondenceError,
     M2MConfig,
+    coarse_ratio,
     derive_correspondence,
     legs,
     m2m,
@@ -41,10 +42,13 @@ def _clips(cache, name):
     }
 
 
-def test_pyramid_grows_to_the_source_length():
-    lengths = pyramid_lengths(173, M2MConfig())
-    assert lengths[0] == 55 and lengths[-1] == 173
-    assert all(b > a for a, b in zip(lengths, lengths[1:], strict=False))
+def test_pyramid_follows_the_longest_example_as_released():
+    cfg = M2MConfig()
+    assert pyramid_lengths(173, coarse_ratio([173], cfg), cfg.pyr_factor)[0] == 55
+    # a 100-frame source with a 318-frame example: 8 levels from 17 frames
+    lengths = pyramid_lengths(100, coarse_ratio([120, 318], cfg), cfg.pyr_factor)
+    assert lengths == [17, 23, 31, 41, 55, 73, 97, 100]
+    assert pyramid_lengths(5, 0.5, 0.75) == [2, 3, 4, 5]  # a step of less than a frame adds one
 
 
 def test_legs_and_derived_correspondence(cache):
@@ -55,8 +59,8 @@ def test_legs_and_derived_correspondence(cache):
     assert set(legs(cache.characters["Chick"])) == {"r_hip", "l_hip"}
     assert legs(viper) == {}
     pairs = derive_correspondence(goblin, wolf)
-    assert pairs[0] == (0, 0)
-    assert {t for t, _ in pairs[1:]} == set(legs(goblin)["r_hip"]) | set(legs(goblin)["l_hip"])
+    assert {t for t, _ in pairs} == set(legs(goblin)["r_hip"]) | set(legs(goblin)["l_hip"])
+    assert derive_correspondence(goblin, wolf, root=True) == [(0, 0), *pairs]
     # each leg's first joint (the hip) maps onto the other's hip, its last onto the last foot
     for role in ("r_hip", "l_hip"):
         t, s = legs(goblin)[role], legs(wolf)[role]
@@ -143,3 +147,17 @@ def test_m2m_against_the_zoo_ground_truth(cache):
         # within a bone length (mean bone 0.209) of the truth, and well above the exact floor
         assert r["hybrid"]["exact"] < 1e-5 < r["hybrid"]["rr"] < 0.3, r
     assert len(res["rows"]) + len(res.get("skipped", [])) <= 4
+
+
+def test_the_source_sets_rotations_and_the_root_trajectory_only_when_the_root_is_paired():
+    from nmb_lightning.evaluation.m2m import _projection
+
+    proj, mask = _projection([(2, 3)], 3, 4, 13, "rotations", "cpu")
+    assert mask.nonzero().flatten().tolist() == [2 * 13 + f for f in range(3, 9)]
+    assert all(proj[2 * 13 + f, 3 * 13 + f] == 1 for f in range(3, 9)) and proj.sum() == 6
+    _, mask = _projection([(0, 0), (2, 3)], 3, 4, 13, "rotations", "cpu")
+    assert mask.nonzero().flatten().tolist() == [*range(12), *range(29, 35)]  # no contact
+    _, mask = _projection([(2, 3)], 3, 4, 13, "all", "cpu")
+    assert mask.sum() == 13
+    with pytest.raises(ValueError, match="channels must be"):
+        _projection([(2, 3)], 3, 4, 13, "positions", "cpu")
