@@ -58,13 +58,16 @@ def evaluate(
     spacing: str = "ddim",
     device: str = "cpu",
     method: str = "ours",
+    m2m_examples: str = "motion",
     invert_from: int = 0,
     keep_input: bool = False,
 ) -> dict:
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
     conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
     model; the target character's cached clips are its examples). ``invert_from`` /
-    ``keep_input``: the engine's inference options (:class:`~..blending.engine.BlendEngine`)."""
+    ``keep_input``: the engine's inference options (:class:`~..blending.engine.BlendEngine`).
+    ``m2m_examples``: M2M's example clips (:func:`~.m2m.example_stems`); ``motion`` puts the
+    target's own clip of the ground truth's action among them, ``others`` leaves it out."""
     if method not in ("ours", "m2m"):
         raise ValueError(f"unknown method {method!r} (ours, m2m)")
     index_path = ground_truth_index(cache, zoo_dir)
@@ -96,10 +99,13 @@ def evaluate(
                 raw / ref_data.record.rest_source, ref_data, raw, face_tables=tables
             )
             if engine is None:
-                from ..evaluation.m2m import CorrespondenceError, transfer
+                from ..evaluation.m2m import CorrespondenceError, example_stems, transfer
 
                 try:
-                    feats = transfer(cache, ref_data, src.features, src.character, seed=seed)
+                    stems = example_stems(ref_data.record, entry["src_clip"], m2m_examples)
+                    feats = transfer(
+                        cache, ref_data, src.features, src.character, examples=stems, seed=seed
+                    )
                 except CorrespondenceError as exc:  # listed, not guessed
                     skipped.append({"gt": entry["gt"], "why": str(exc)})
                     continue

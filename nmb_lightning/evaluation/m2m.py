@@ -259,6 +259,31 @@ def _projection(
     return proj, mask
 
 
+EXAMPLES = ("motion", "all", "others")
+
+
+def example_stems(record: CharacterRecord, source_clip: str, policy: str = "motion") -> list[str]:
+    """The target's clips M2M matches against. ``motion``: those of the source clip's action
+    (walking for a walk, as the paper's Table C and the released demo retarget walking onto
+    the target's walk), all of them when it has none; ``all``: every clip; ``others``: the
+    clips of every other action (none that could stand in for a ground truth of this one)."""
+    from .pairs import category
+
+    if policy not in EXAMPLES:
+        raise ValueError(f"m2m_examples must be one of {', '.join(EXAMPLES)}, got {policy!r}")
+    stems = [c.stem for c in record.clips]
+    if policy == "all":
+        return stems
+    want = category(Path(source_clip).stem)
+    same = [c.stem for c in record.clips if category(Path(c.source).stem) == want]
+    if policy == "motion":
+        return same or stems
+    others = [st for st in stems if st not in same]
+    if not others:
+        raise ValueError(f"{record.name}: every clip is of {source_clip}'s action; no others")
+    return others
+
+
 def transfer(
     cache: MotionCache,
     target: CharacterConditions,
@@ -330,6 +355,7 @@ __all__ = [
     "CorrespondenceError",
     "M2MConfig",
     "derive_correspondence",
+    "example_stems",
     "legs",
     "coarse_ratio",
     "m2m",

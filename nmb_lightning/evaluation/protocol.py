@@ -20,7 +20,7 @@ from ..metrics import functional as F
 from ..motion import positions_from_features
 from ..motion.reconstruct import positions_of
 from .baselines import crossfade
-from .m2m import CorrespondenceError, transfer
+from .m2m import CorrespondenceError, example_stems, transfer
 
 SETTINGS = ("in_skel", "cross", "retarget")
 # "gt": the target's own first transition-length frames, scored by the same code — what a
@@ -48,6 +48,7 @@ class EvalConfig:
     metric_source: str = "export"  # export: the BVH as written (F.2) | features: before export
     batch_size: int = 8  # pairs per denoising call (1: one pair at a time)
     reuse_inversions: bool = True  # invert each clip once for all its pairs and settings
+    m2m_examples: str = "motion"  # the target's clips M2M matches against (m2m.example_stems)
 
     def __post_init__(self) -> None:
         if self.batch_size < 1:
@@ -223,6 +224,9 @@ class Evaluator:
                 ref.character,
                 tgt.features,
                 tgt.character,
+                examples=example_stems(
+                    ref.character.record, tgt.clip or tgt.source, cfg.m2m_examples
+                ),
                 seed=seed,
                 device=self.engine.device,
             )

@@ -86,6 +86,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         metric_source=cfg.metric_source,
         batch_size=batch_size_for(cfg.get("batch_size", "auto"), str(cfg.device)),
         reuse_inversions=bool(cfg.get("reuse_inversions", True)),
+        m2m_examples=str(cfg.get("m2m_examples", "motion")),
     )
     fid = None
     if cfg.get("fid_ckpt"):
@@ -156,7 +157,12 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         )
         if "retarget" in cfg.settings and (cfg.methods is None or "m2m" in cfg.methods):
             record["groundtruth_m2m"] = groundtruth.evaluate(
-                None, cache, seed=int(cfg.seed), limit=cfg.pairs.limit, method="m2m"
+                None,
+                cache,
+                seed=int(cfg.seed),
+                limit=cfg.pairs.limit,
+                method="m2m",
+                m2m_examples=str(cfg.get("m2m_examples", "motion")),
             )
     table = render(record)
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")

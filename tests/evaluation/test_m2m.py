@@ -161,3 +161,17 @@ def test_the_source_sets_rotations_and_the_root_trajectory_only_when_the_root_is
     assert mask.sum() == 13
     with pytest.raises(ValueError, match="channels must be"):
         _projection([(2, 3)], 3, 4, 13, "positions", "cpu")
+
+
+def test_examples_are_the_targets_clips_of_the_sources_action_as_in_table_c(cache):
+    from nmb_lightning.evaluation.m2m import example_stems
+    from nmb_lightning.evaluation.pairs import category
+
+    pony = cache.characters["Pony"]
+    walks = example_stems(pony, "Wolf/__Walk.bvh")
+    assert walks and all(category(st) == "walk" for st in walks)
+    others = example_stems(pony, "Wolf/__Walk.bvh", "others")
+    assert others and not set(others) & set(walks)
+    assert sorted(walks + others) == sorted(example_stems(pony, "x", "all"))
+    with pytest.raises(ValueError, match="m2m_examples must be one of"):
+        example_stems(pony, "Wolf/__Walk.bvh", "some")
