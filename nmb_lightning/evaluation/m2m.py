@@ -218,7 +218,7 @@ def m2m(
         level_ex = [
             _resample(e, n[lvl]) for e, n in zip(ex, ex_lengths, strict=True) if lvl < len(n)
         ]
-        ys = torch.cat([_patches(e, p) for e in level_ex if e.shape[1] >= p])
+        patches = [_patches(e, p) for e in level_ex if e.shape[1] >= p]
         if lvl == 0:
             x = _resample(torch.cat(level_ex, dim=1), length, align_corners=True)
             if cfg.noise_sigma > 0:
@@ -227,7 +227,8 @@ def m2m(
         else:
             x = _resample(x, length)
         x = proj @ _resample(src, length) + (1 - mask)[:, None] * x
-        if length >= p:  # a level shorter than a patch has nothing to match
+        if length >= p and patches:  # nothing to match at a level shorter than a patch
+            ys = torch.cat(patches)
             for _ in range(cfg.num_steps):
                 x = _match(x, ys, w, cfg)
     return x.T.reshape(t_src, j_t, feat).cpu().numpy()

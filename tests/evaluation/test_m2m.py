@@ -175,3 +175,15 @@ def test_examples_are_the_targets_clips_of_the_sources_action_as_in_table_c(cach
     assert sorted(walks + others) == sorted(example_stems(pony, "x", "all"))
     with pytest.raises(ValueError, match="m2m_examples must be one of"):
         example_stems(pony, "Wolf/__Walk.bvh", "some")
+
+
+def test_a_short_source_against_a_long_example_runs_its_sub_patch_levels(cache):
+    """A 30-frame source with a 300-frame example: the first levels are shorter than a patch
+    (nothing to match there, the source projected all the same) and the result is whole."""
+    wolf, pony = _clips(cache, "Wolf"), _clips(cache, "Pony")
+    pairs = derive_correspondence(cache.characters["Pony"], cache.characters["Wolf"])
+    long = np.concatenate(list(pony.values()))[:300]
+    lengths = pyramid_lengths(30, coarse_ratio([300], M2MConfig()), 0.75)
+    assert lengths[0] < M2MConfig().patch_size and lengths[-1] == 30
+    out = m2m(wolf["Wolf___Walk_0"][:30], [long], pairs, seed=0)
+    assert out.shape == (30, cache.characters["Pony"].n_joints, 13) and np.isfinite(out).all()
