@@ -42,8 +42,12 @@ reuse_inversions: true   # DDIM-invert each clip once for all its pairs and sett
 pool_cap: 30
 seed: 0
 reconstruction: hybrid
-m2m_examples: motion     # M2M's examples: motion (the target's clips of the source's action,
-                         # as the paper's walking Table C) | all | others (no clip of that action)
+m2m:                     # how the m2m baseline runs (defaults: as the released code)
+  examples: motion       # motion (the target's clips of the source's action, as the paper's
+                         # walking Table C) | all | others (no clip of that action)
+  channels: rotations    # what the source sets: rotations (+ the root's trajectory when the
+                         # root is paired) | all (every channel of a paired joint)
+  root: false            # the derived correspondence pairs the roots too
 metric_source: export    # export: positions of the written BVH (spec F.2) | features: before export
 probes: true             # k-NN latent probes (group, action) and a t-SNE picture
 groundtruth: true        # on the zoo: errors against its exact retargeting/blending references

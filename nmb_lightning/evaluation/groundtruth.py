@@ -27,6 +27,7 @@ from ..metrics.functional import joint_errors
 from ..motion import read_clip
 from ..motion.kinematics import global_rotations
 from ..motion.reconstruct import MODES, reconstruct
+from .m2m import CorrespondenceError, M2MSetup
 
 
 def _rotation_error(local: np.ndarray, truth_local: np.ndarray, parents: np.ndarray) -> float:
@@ -58,7 +59,7 @@ def evaluate(
     spacing: str = "ddim",
     device: str = "cpu",
     method: str = "ours",
-    m2m_examples: str = "motion",
+    m2m: M2MSetup | None = None,
     invert_from: int = 0,
     keep_input: bool = False,
 ) -> dict:
@@ -66,7 +67,7 @@ def evaluate(
     conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
     model; the target character's cached clips are its examples). ``invert_from`` /
     ``keep_input``: the engine's inference options (:class:`~..blending.engine.BlendEngine`).
-    ``m2m_examples``: M2M's example clips (:func:`~.m2m.example_stems`); ``motion`` puts the
+    ``m2m``: how M2M runs (:class:`~.m2m.M2MSetup`); its default examples (``motion``) put the
     target's own clip of the ground truth's action among them, ``others`` leaves it out."""
     if method not in ("ours", "m2m"):
         raise ValueError(f"unknown method {method!r} (ours, m2m)")
@@ -99,12 +100,9 @@ def evaluate(
                 raw / ref_data.record.rest_source, ref_data, raw, face_tables=tables
             )
             if engine is None:
-                from ..evaluation.m2m import CorrespondenceError, example_stems, transfer
-
                 try:
-                    stems = example_stems(ref_data.record, entry["src_clip"], m2m_examples)
-                    feats = transfer(
-                        cache, ref_data, src.features, src.character, examples=stems, seed=seed
+                    feats = (m2m or M2MSetup()).run(
+                        cache, ref_data, src.features, src.character, entry["src_clip"], seed
                     )
                 except CorrespondenceError as exc:  # listed, not guessed
                     skipped.append({"gt": entry["gt"], "why": str(exc)})

@@ -263,6 +263,46 @@ def _projection(
 EXAMPLES = ("motion", "all", "others")
 
 
+@dataclass(frozen=True)
+class M2MSetup:
+    """How the evaluation runs M2M (``evaluate``'s ``m2m.*``): the examples
+    (:func:`example_stems`), the channels the source sets (:class:`M2MConfig`) and whether the
+    derived correspondence pairs the roots. The defaults follow the released code."""
+
+    examples: str = "motion"
+    channels: str = "rotations"
+    root: bool = False
+
+    def __post_init__(self) -> None:
+        if self.examples not in EXAMPLES:
+            raise ValueError(f"m2m.examples must be one of {', '.join(EXAMPLES)}")
+        if self.channels not in ("rotations", "all"):
+            raise ValueError("m2m.channels must be rotations or all")
+
+    def run(
+        self,
+        cache: MotionCache,
+        target: CharacterConditions,
+        source_features: np.ndarray,
+        source: CharacterConditions,
+        source_clip: str,
+        seed: int = 0,
+        device: str | torch.device = "cpu",
+    ) -> np.ndarray:
+        """:func:`transfer` of one clip under this setup."""
+        return transfer(
+            cache,
+            target,
+            source_features,
+            source,
+            pairs=derive_correspondence(target.record, source.record, root=self.root),
+            examples=example_stems(target.record, source_clip, self.examples),
+            cfg=M2MConfig(channels=self.channels),
+            seed=seed,
+            device=device,
+        )
+
+
 def example_stems(record: CharacterRecord, source_clip: str, policy: str = "motion") -> list[str]:
     """The target's clips M2M matches against. ``motion``: those of the source clip's action
     (walking for a walk, as the paper's Table C and the released demo retarget walking onto
@@ -271,7 +311,7 @@ def example_stems(record: CharacterRecord, source_clip: str, policy: str = "moti
     from .pairs import category
 
     if policy not in EXAMPLES:
-        raise ValueError(f"m2m_examples must be one of {', '.join(EXAMPLES)}, got {policy!r}")
+        raise ValueError(f"m2m.examples must be one of {', '.join(EXAMPLES)}, got {policy!r}")
     stems = [c.stem for c in record.clips]
     if policy == "all":
         return stems
@@ -355,6 +395,7 @@ def retarget(
 __all__ = [
     "CorrespondenceError",
     "M2MConfig",
+    "M2MSetup",
     "derive_correspondence",
     "example_stems",
     "legs",

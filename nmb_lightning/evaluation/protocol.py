@@ -20,7 +20,7 @@ from ..metrics import functional as F
 from ..motion import positions_from_features
 from ..motion.reconstruct import positions_of
 from .baselines import crossfade
-from .m2m import CorrespondenceError, example_stems, transfer
+from .m2m import CorrespondenceError, M2MSetup
 
 SETTINGS = ("in_skel", "cross", "retarget")
 # "gt": the target's own first transition-length frames, scored by the same code — what a
@@ -48,7 +48,7 @@ class EvalConfig:
     metric_source: str = "export"  # export: the BVH as written (F.2) | features: before export
     batch_size: int = 8  # pairs per denoising call (1: one pair at a time)
     reuse_inversions: bool = True  # invert each clip once for all its pairs and settings
-    m2m_examples: str = "motion"  # the target's clips M2M matches against (m2m.example_stems)
+    m2m: M2MSetup = field(default_factory=M2MSetup)  # how M2M runs (examples, channels, root)
 
     def __post_init__(self) -> None:
         if self.batch_size < 1:
@@ -219,14 +219,12 @@ class Evaluator:
         elif method == "m2m":
             if setting != "retarget":
                 raise ValueError("m2m is a retargeting baseline: it runs in the retarget setting")
-            feats = transfer(
+            feats = cfg.m2m.run(
                 self.cache,
                 ref.character,
                 tgt.features,
                 tgt.character,
-                examples=example_stems(
-                    ref.character.record, tgt.clip or tgt.source, cfg.m2m_examples
-                ),
+                tgt.clip or tgt.source,
                 seed=seed,
                 device=self.engine.device,
             )

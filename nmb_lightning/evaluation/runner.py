@@ -48,6 +48,17 @@ def batch_size_for(value, device: str) -> int:
     return int(value)
 
 
+def m2m_setup(cfg: DictConfig):
+    """``cfg.m2m`` (examples, channels, root) as the typed setup M2M runs with."""
+    from .m2m import M2MSetup
+
+    given = OmegaConf.to_container(cfg.m2m, resolve=True) if cfg.get("m2m") else {}
+    unknown = sorted(set(given) - {"examples", "channels", "root"})
+    if unknown:
+        raise ValueError(f"m2m: unknown option(s) {', '.join(unknown)} (examples, channels, root)")
+    return M2MSetup(**given)
+
+
 def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     """The one evaluation path (the CLI, training's ``evaluate=``): every setting and method
     of ``cfg`` on a loaded model, on ``cfg.cache_dir`` or its training cache, on
@@ -86,7 +97,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         metric_source=cfg.metric_source,
         batch_size=batch_size_for(cfg.get("batch_size", "auto"), str(cfg.device)),
         reuse_inversions=bool(cfg.get("reuse_inversions", True)),
-        m2m_examples=str(cfg.get("m2m_examples", "motion")),
+        m2m=m2m_setup(cfg),
     )
     fid = None
     if cfg.get("fid_ckpt"):
@@ -162,7 +173,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
                 seed=int(cfg.seed),
                 limit=cfg.pairs.limit,
                 method="m2m",
-                m2m_examples=str(cfg.get("m2m_examples", "motion")),
+                m2m=m2m_setup(cfg),
             )
     table = render(record)
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")

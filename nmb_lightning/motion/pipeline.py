@@ -138,10 +138,16 @@ def bvh_to_features(
     p = Path(path)
     name = character if character is not None else p.parent.name
     motion = read_clip(p)
-    if canonicalize:
-        rest_file = Path(rest_path) if rest_path else choose_rest_file(list(p.parent.glob("*.bvh")))
-        return Character.from_rest_file(rest_file, name, face_joints).features(motion)
-    info = character_info(name)
-    face = resolve_face_joints(motion.skeleton, name, face_joints)
-    feet = foot_joints_for(motion.skeleton, name)
-    return motion_features(motion, face, feet, info.yaw_deg if info else 0.0)
+    try:
+        if canonicalize:
+            files = list(p.parent.glob("*.bvh"))
+            rest_file = Path(rest_path) if rest_path else choose_rest_file(files)
+            return Character.from_rest_file(rest_file, name, face_joints).features(motion)
+        info = character_info(name)
+        face = resolve_face_joints(motion.skeleton, name, face_joints)
+        feet = foot_joints_for(motion.skeleton, name)
+        return motion_features(motion, face, feet, info.yaw_deg if info else 0.0)
+    except ValueError as exc:  # a plain one (too few frames, ...) does not know the file
+        if type(exc) is not ValueError or str(p) in str(exc):
+            raise
+        raise ValueError(f"{p}: {exc}") from None

@@ -39,21 +39,43 @@ def test_reader_refuses_with_one_line_naming_the_file(name):
     assert "\n" not in msg and name in msg
 
 
+# what each valid-but-unusable file gives once its face joints are named (without them none
+# of these skeletons says which joints are its hips and shoulders)
+LATER_OUTCOME = {
+    "one_frame.bvh": "features need at least 2 frames, got 1",
+    "absurd_offsets.bvh": (40, 5),
+    "one_joint.bvh": (40, 2),
+    "joints_200.bvh": (40, 201),
+    "shorter_than_overlap.bvh": (8, 5),
+}
+
+
 @pytest.mark.parametrize("name", LATER)
 def test_api_answers_valid_but_unusable_files_clearly(name, tmp_path):
-    """Features either come out finite or a ValueError (BVHError / FaceJointsError are
-    ValueErrors) names the file."""
+    """Without face joints: the one-line FaceJointsError naming the character. With them
+    named: finite features of the clip's shape (one row fewer than its frames: velocities
+    need the next frame), or a one-line ValueError naming the file."""
     import numpy as np
+
+    from nmb_lightning.motion import FaceJointsError
 
     folder = tmp_path / "Thing"
     folder.mkdir()
     shutil.copy(BAD / name, folder / name)
-    try:
-        x = bvh_to_features(folder / name, face_joints=None)
-    except ValueError as exc:
-        assert "\n" not in str(exc).strip() and (name in str(exc) or "Thing" in str(exc))
+    with pytest.raises(FaceJointsError, match="face joints of character 'Thing'") as info:
+        bvh_to_features(folder / name, face_joints=None)
+    assert "\n" not in str(info.value).strip()
+    joints = load_bvh(folder / name).names
+    face = [joints[min(i, len(joints) - 1)] for i in (1, 2, 3, 4)]
+    want = LATER_OUTCOME[name]
+    if isinstance(want, str):
+        with pytest.raises(ValueError) as info:
+            bvh_to_features(folder / name, face_joints=face)
+        assert str(info.value) == f"{folder / name}: {want}"
     else:
-        assert np.isfinite(x).all() and len(x) >= 1
+        x = bvh_to_features(folder / name, face_joints=face)
+        frames, n_joints = want
+        assert x.shape == (frames - 1, n_joints, 13) and np.isfinite(x).all()
 
 
 def _run(module: str, *args: str) -> subprocess.CompletedProcess:

@@ -28,9 +28,22 @@ def test_diagnostics_cli_per_checkpoint(tiny_run, tmp_path, capsys):
     import json
 
     rec = json.loads(out.read_text())[str(tiny_run["ckpt"])]
-    assert rec["pairs"] == 2
-    for f in FIELDS:
-        assert np.isfinite(rec[f]) and rec[f] >= 0, f
+    assert rec["pairs"] == 2 and len(rec["per_pair"]) == 2
+    for f in FIELDS:  # each figure is the mean of its pairs' values
+        assert rec[f] == pytest.approx(np.nanmean([r[f] for r in rec["per_pair"]]), rel=1e-12), f
+    # the released inference regenerates the pure zones: they differ from the input a little
+    assert all(r["pure_ref_error"] > 1e-3 for r in rec["per_pair"])
+    # keep_input hands the input frames back: the pure zones' error is 0 and their jerk the
+    # input's own, while the inversion (and so the noise) is the same
+    kept = tmp_path / "kept.json"
+    args = [str(tiny_run["ckpt"]), "--steps", "2", "--pairs", "2", "--keep-input", "--out"]
+    assert main([*args, str(kept)]) == 0
+    capsys.readouterr()
+    again = json.loads(kept.read_text())[str(tiny_run["ckpt"])]
+    assert again["pure_ref_error"] < 1e-6  # float32 features: the input to rounding
+    assert again["pure_jerk_ratio"] == pytest.approx(1.0, abs=1e-6)
+    assert again["noise_std"] == pytest.approx(rec["noise_std"], rel=1e-9)
+    assert again["t0_error"] == pytest.approx(rec["t0_error"], rel=1e-9)
     assert main([str(tmp_path / "missing.ckpt")]) == 2
     assert "error:" in capsys.readouterr().err
 

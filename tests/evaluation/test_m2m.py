@@ -173,7 +173,7 @@ def test_examples_are_the_targets_clips_of_the_sources_action_as_in_table_c(cach
     others = example_stems(pony, "Wolf/__Walk.bvh", "others")
     assert others and not set(others) & set(walks)
     assert sorted(walks + others) == sorted(example_stems(pony, "x", "all"))
-    with pytest.raises(ValueError, match="m2m_examples must be one of"):
+    with pytest.raises(ValueError, match="m2m.examples must be one of"):
         example_stems(pony, "Wolf/__Walk.bvh", "some")
 
 
