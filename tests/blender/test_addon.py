@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -66,7 +67,9 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
         str(clips / "Chicken_IdlePecking.bvh"),
         str(out),
     ]
+    t0 = time.perf_counter()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    wall = time.perf_counter() - t0
     assert out.exists(), res.stdout[-3000:] + res.stderr[-3000:]
     r = json.loads(out.read_text())
     assert r["enabled"]
@@ -135,5 +138,7 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
     cli = load_bvh(tmp_path / "cli" / "blend.bvh")
     np.testing.assert_allclose(positions_of(cli), positions_of(ours), atol=1e-4 * scale)
     assert Path(ref).parent.parent == work
-    assert r["seconds"]["command"] > 0 and r["seconds"]["import"] > 0
+    # the add-on's timings are parts of the Blender run the test timed around it
+    sec = r["seconds"]
+    assert min(sec.values()) > 0 and sum(sec.values()) < wall, (sec, wall)
     print("add-on seconds:", r["seconds"])

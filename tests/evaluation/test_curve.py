@@ -34,11 +34,20 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
     rec = json.loads((out / "curve.json").read_text())
     (row,) = rec["rows"]  # the tiny run keeps one step checkpoint (step 20)
     assert row["step"] == 20 and row["fraction"] == 1.0
-    for key in ("fid", "jerk_ratio", "proximity", "gt_retarget", "t0_error", "noise_std"):
-        assert math.isfinite(row[key]) and row[key] >= 0, key
+    # each figure is the one its step's own records hold (evaluation, ground truth, diagnostics)
+    step = out / "step_0000020"
+    metrics = json.loads((step / "metrics.json").read_text())
+    ours = next(r["metrics"] for r in metrics["results"] if r["method"] == "ours_ddim")
+    assert row["fid"] == ours["fid"]["mean"] and row["proximity"] == ours["proximity"]["mean"]
+    assert row["jerk_ratio"] == ours["jerk_ratio"]["mean"]
+    assert row["gt_retarget"] == metrics["groundtruth"]["summary"]["retarget"]["hybrid"]["rr"]
+    diag = json.loads((step / "curve_diagnostics.json").read_text())["diagnostics"]
+    assert diag["pairs"] == row["diagnostic_pairs"] == 1
+    for key in ("t0_error", "noise_std", "pure_ref_error", "jitter_ratio"):
+        assert row[key] == diag[key] and math.isfinite(row[key]), key
     assert {"nla_euler", "gt"} <= set(rec["references"])
     assert rec["references"]["gt"]["proximity"] < 1e-9
-    assert (out / "curve.png").stat().st_size > 0
+    assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = (out / "curve.md").read_text()
     assert table.startswith("| step | of run |") and "| 20 | 100% |" in table
     # the committed-record path: the table again from the record, byte for byte

@@ -101,7 +101,14 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
         assert r["method"] == "m2m" or r["pairs"] == 2
         if r["pairs"]:
             assert np.isfinite(m["fid"]["mean"]) and np.isfinite(m["jerk_ratio"]["mean"])
-            assert m["proximity"]["mean"] >= 0 and r["per_character"]
+            # the per-character breakdown scores each pair by its first sample: where a pair
+            # has one sample (in_skel) the overall mean lies within the characters' means
+            per = [c["proximity"] for c in r["per_character"].values()]
+            assert per and all(np.isfinite(per))
+            if r["setting"] == "in_skel":
+                assert min(per) - 1e-12 <= m["proximity"]["mean"] <= max(per) + 1e-12
+            if r["method"] != "gt":  # generated motion is no clip of the pool
+                assert m["proximity"]["mean"] > 1e-6
     n_samples = {
         r["method"]: r["metrics"]["jerk_ratio"]["n"]
         for r in rec["results"]

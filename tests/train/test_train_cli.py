@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from PIL import Image
 
 from nmb_lightning.data.preprocess import preprocess
@@ -88,7 +89,7 @@ def test_fast_dev_run_variants(cache, tmp_path, variant):
 def test_paper_experiment_on_truebones(shared_data, tmp_path):
     cache = tmp_path / "cache"
     preprocess(shared_data / "truebones", cache, embedder="zeros", progress=False)
-    train(
+    res = train(
         tmp_path / "run",
         "experiment=paper",
         f"data.raw_dir={shared_data / 'truebones'}",
@@ -99,6 +100,17 @@ def test_paper_experiment_on_truebones(shared_data, tmp_path):
         "debug=fdr",
         "logger=none",
     )
+    # the paper's network and data, not the quickstart's: H=128, L=4, FFN 1024, batch 10 of
+    # 40-frame crops, read from the shared Truebones folder
+    cfg = OmegaConf.load(tmp_path / "run" / "config.yaml")
+    net = cfg.model.net
+    assert (net.d, net.layers, net.heads, net.ffn) == (128, 4, 4, 1024)
+    assert (cfg.data.batch_size, cfg.data.crop, cfg.data.raw_dir) == (
+        10,
+        40,
+        str(shared_data / "truebones"),
+    )
+    assert "Running in `fast_dev_run` mode" in res.stdout + res.stderr
 
 
 def _losses(run: Path) -> dict[int, float]:
