@@ -25,6 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("overrides", nargs="*", help="extra evaluate overrides, e.g. threads=1")
     args = ap.parse_intermixed_args(argv)
+    started = provenance("nmb_lightning.commands.curve", argv)  # the code it starts on
     out = args.out or args.run_dir / "curve"
     try:
         fractions = [float(f) for f in args.fractions.split(",")] if args.fractions else None
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    record["_provenance"] = provenance("nmb_lightning.commands.curve", argv)
+    record["_provenance"] = started
     write(record, out, args.run_dir)
     print(render(record))
     print(f"wrote {out / 'curve.md'}")

@@ -12,6 +12,9 @@ from ..evaluation.diagnostics import diagnose_checkpoint, diagnose_files, format
 
 def main(argv: list[str] | None = None) -> int:
     from ..utils.fs import atomic_write_text
+    from ..utils.runs import provenance
+
+    started = provenance("nmb_lightning.commands.diagnostics", argv)  # the code it starts on
 
     parser = argparse.ArgumentParser(prog="python -m nmb_lightning.commands.diagnostics")
     parser.add_argument("checkpoints", nargs="+", help="checkpoints (or pretrained:<name>)")
@@ -74,10 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(format_rows(named))
     if args.out:
-        from ..utils.runs import provenance
-
         record = {
-            "_provenance": provenance("nmb_lightning.commands.diagnostics", argv),
+            "_provenance": started,
             **dict(named),
         }
         atomic_write_text(args.out, json.dumps(record, indent=1) + "\n")

@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     def task() -> int:
         from ..utils.runs import provenance
 
+        started = provenance("nmb_lightning.commands.groundtruth", argv)  # the code it starts on
         model = load_checkpoint(a.ckpt, a.device)
         res = evaluate(
             model,
@@ -63,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
             spacing=a.spacing,
             device=a.device,
         )
-        res.update(provenance("nmb_lightning.commands.groundtruth", argv))
+        res.update(started)
         print(table(res))
         if a.out:
             atomic_write_text(a.out, json.dumps(res, indent=1) + "\n")

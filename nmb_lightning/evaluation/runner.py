@@ -68,6 +68,9 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     from ..blending.pipeline import engine_options
     from ..data.cache import save_npz
     from ..utils.fs import atomic_write_text
+    from ..utils.runs import provenance
+
+    started = provenance("nmb_lightning.evaluate")  # the code it starts on, not ends on
     from . import (
         METHODS,
         EvalConfig,
@@ -137,10 +140,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     strips = [r.pop("_strip") for r in results if "_strip" in r]
     if strips:  # the first NMB output's frames: what reports draw, without the model
         save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
-    from ..utils.runs import provenance
-
     record = {
-        **provenance("nmb_lightning.evaluate"),
+        **started,
         "checkpoint": str(model.path),
         "anytop_checkpoint": cfg.anytop_ckpt,
         "fid_checkpoint": str(cfg.get("fid_ckpt") or model.path),

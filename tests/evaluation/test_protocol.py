@@ -223,3 +223,43 @@ def test_committed_evaluation_tables_rebuild_from_their_records():
         rec = json.loads(path.read_text())
         assert rec["git"] and "+dirty" not in rec["git"], path
         assert render(rec) + "\n" == (path.parent / "metrics.md").read_text(), path
+
+
+def test_an_evaluation_record_names_the_code_it_started_on(
+    tiny_model, tiny_run, monkeypatch, tmp_path
+):
+    """A commit made while an evaluation runs must not be what its record claims ran: the
+    record's ``git`` is read when the evaluation starts."""
+    import nmb_lightning.evaluation as evaluation
+    from nmb_lightning.evaluation import runner
+    from nmb_lightning.utils import runs
+
+    head = {"now": "started-on"}
+    monkeypatch.setattr(runs, "code_version", lambda: head["now"])
+    real = evaluation.evaluate_pairs
+
+    def evaluate_pairs(*args, **kwargs):  # a commit lands while the pairs are scored
+        head["now"] = "ended-on"
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(evaluation, "evaluate_pairs", evaluate_pairs)  # what runner imports
+    cfg = runner.evaluation_config(
+        {
+            "settings": ["in_skel"],
+            "methods": ["nla_euler"],
+            "steps": 2,
+            "probes": False,
+            "groundtruth": False,
+            "pairs": {"n_per_skel": 1, "limit": 1},
+        },
+        paths={
+            "data_dir": str(tiny_run["data_dir"]),
+            "log_dir": str(tmp_path),
+            "output_dir": str(tmp_path),
+        },
+        ckpt_path=str(tiny_run["ckpt"]),
+        out_dir=str(tmp_path / "eval"),
+    )
+    record = runner.evaluate_model(tiny_model, cfg)
+    assert record["git"] == "started-on"
+    assert json.loads((tmp_path / "eval" / "metrics.json").read_text())["git"] == "started-on"
