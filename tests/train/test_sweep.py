@@ -16,13 +16,9 @@ import torch
 from ..conftest import REPO
 
 
-def test_multirun_with_a_failing_job_and_rerun(tmp_path):
-    sweep = tmp_path / "sweep"
-    args = [
-        sys.executable,
-        "-m",
-        "nmb_lightning.train",
-        "-m",
+def tiny_sweep(sweep, tmp_path, steps: int) -> list[str]:
+    """A multirun of the tiny network on the zoo: ``steps`` steps, validated at the end."""
+    return [
         f"hydra.sweep.dir={sweep}",
         f"data.data_dir={tmp_path / 'data'}",
         "data.embedder=zeros",
@@ -30,11 +26,22 @@ def test_multirun_with_a_failing_job_and_rerun(tmp_path):
         "model.net.d=32",
         "model.net.layers=1",
         "model.net.ffn=64",
-        "trainer.max_steps=4",
-        "trainer.val_check_interval=4",
+        f"trainer.max_steps={steps}",
+        f"trainer.val_check_interval={steps}",
         "trainer.limit_val_batches=1",
         "validate_first=false",
         "logger=none",
+    ]
+
+
+def test_multirun_with_a_failing_job_and_rerun(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        *tiny_sweep(sweep, tmp_path, steps=4),
         "callbacks.model_checkpoint.every_n_train_steps=4",
         "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:false,"
         "groundtruth:false,pairs:{n_per_skel:1,limit:1}}",
@@ -63,18 +70,7 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
     args = [
         "nmb_lightning.train",
         "-m",
-        f"hydra.sweep.dir={sweep}",
-        f"data.data_dir={tmp_path / 'data'}",
-        "data.embedder=zeros",
-        "data.batch_size=4",
-        "model.net.d=32",
-        "model.net.layers=1",
-        "model.net.ffn=64",
-        "trainer.max_steps=4",
-        "trainer.val_check_interval=4",
-        "trainer.limit_val_batches=1",
-        "validate_first=false",
-        "logger=none",
+        *tiny_sweep(sweep, tmp_path, steps=4),
         "callbacks.model_checkpoint.every_n_train_steps=2",
         "seed=1,2",
     ]
@@ -141,18 +137,7 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
         "-m",
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
-        f"hydra.sweep.dir={sweep}",
-        f"data.data_dir={tmp_path / 'data'}",
-        "data.embedder=zeros",
-        "data.batch_size=4",
-        "model.net.d=32",
-        "model.net.layers=1",
-        "model.net.ffn=64",
-        "trainer.max_steps=20",
-        "trainer.val_check_interval=20",
-        "trainer.limit_val_batches=1",
-        "validate_first=false",
-        "logger=none",
+        *tiny_sweep(sweep, tmp_path, steps=20),
         "threads=1",
         "callbacks.model_checkpoint.every_n_train_steps=2",
         "seed=1,2",
