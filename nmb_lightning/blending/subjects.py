@@ -18,6 +18,7 @@ import numpy as np
 from ..data.cache import CharacterRecord, MotionCache, open_cache
 from ..data.dataset import model_sample
 from ..model.inference_config import TrainedCharacter, trained_stats
+from ..motion.skeleton import same_topology
 
 REST_ONLY_FRAMES = 2
 
@@ -49,8 +50,8 @@ class CharacterConditions:
         return self.record.arrays["offsets"]
 
     def same_skeleton(self, other: CharacterConditions) -> bool:
-        return self.record.joint_names == other.record.joint_names and np.array_equal(
-            self.parents, other.parents
+        return same_topology(
+            self.record.joint_names, self.parents, other.record.joint_names, other.parents
         )
 
 
@@ -199,7 +200,7 @@ def _subject_from_bvh(
     same = True
     if rest_file.resolve() != path.resolve():
         mine, rest = read_clip(path), read_clip(rest_file)
-        same = mine.names == rest.names and np.array_equal(mine.parents, rest.parents)
+        same = same_topology(mine.names, mine.parents, rest.names, rest.parents)
     if same:  # the folder's character (the criterion preprocessing applies: names, parents)
         return _prepared(path, folder, folder.name, trained, side_root, face_joints, embedder)
     # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,

@@ -25,6 +25,7 @@ from ..motion.features import extract_features
 from ..motion.kinematics import forward_kinematics
 from ..motion.motion import rotation_order
 from ..motion.reconstruct import canonical_motion, positions_of, reconstruct
+from ..motion.skeleton import same_topology
 
 VARIANTS = ("euler", "quaternion")
 
@@ -112,7 +113,7 @@ def nla_crossfade(
     of the target (0 before the overlap, 1 after the reference) on ``ref``'s skeleton."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown crossfade variant {variant!r} (choose {', '.join(VARIANTS)})")
-    if ref.names != tgt.names or not np.array_equal(ref.parents, tgt.parents):
+    if not same_topology(ref.names, ref.parents, tgt.names, tgt.parents):
         raise ValueError("the NLA crossfade needs one skeleton (in-skeleton pairs only)")
     n = len(weight)
     ia = np.clip(np.arange(n), 0, ref.n_frames - 1)  # a strip holds its end pose

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 import torch
 
+from ..motion.skeleton import same_topology
+
 
 @dataclass(frozen=True)
 class TrainedCharacter:
@@ -26,10 +28,7 @@ class TrainedCharacter:
     std: np.ndarray
 
     def matches(self, joint_names: list[str] | tuple[str, ...], parents) -> bool:
-        return (
-            tuple(joint_names) == self.joint_names
-            and tuple(int(p) for p in parents) == self.parents
-        )
+        return same_topology(joint_names, parents, self.joint_names, self.parents)
 
     @classmethod
     def from_record(cls, rec) -> TrainedCharacter:

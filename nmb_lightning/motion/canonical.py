@@ -31,6 +31,7 @@ from .kinematics import (
     positions_from_global_rotations,
 )
 from .motion import Motion
+from .skeleton import same_topology
 
 HML_AVG_BONELEN = 0.20921
 SPLIT_THRESHOLD = 240
@@ -132,7 +133,7 @@ def canonicalize(motion: Motion, rest: RestPose) -> Motion:
 def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion, np.ndarray]:
     """:func:`canonicalize` plus the canonical global positions (F, J, 3), computed from the
     global rotations already at hand instead of a second FK pass."""
-    if tuple(motion.names) != rest.names or not np.array_equal(motion.parents, rest.parents):
+    if not same_topology(motion.names, motion.parents, rest.names, rest.parents):
         raise SkeletonMismatchError(
             f"{motion.source}: joints differ from the rest pose {rest.source} "
             f"({motion.n_joints} vs {len(rest.names)} joints)"

@@ -17,6 +17,15 @@ MAX_PATH_LEN = 5
 FOOT_KEYWORDS = ("toe", "foot", "phalanx", "hoof", "ashi")
 
 
+def same_topology(names_a, parents_a, names_b, parents_b) -> bool:
+    """Two skeletons are one when they name the same joints in the same order with the same
+    parents: the criterion preprocessing groups a character's clips by, and every in-skeleton
+    check (crossfades, canonicalisation, a checkpoint's trained characters) uses."""
+    return tuple(names_a) == tuple(names_b) and np.array_equal(
+        np.asarray(parents_a, dtype=np.int64), np.asarray(parents_b, dtype=np.int64)
+    )
+
+
 def depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     """Joint indices grouped by tree depth (root first); parents must precede children."""
     depth = np.zeros(len(parents), dtype=np.int64)

@@ -140,3 +140,13 @@ def test_face_joints_explicit_table_and_error(tmp_path, monkeypatch, skel):
     )
     monkeypatch.setenv("NMB_FACE_JOINTS", str(table))
     assert resolve_face_joints(skel, "Blob") == [3, 2, 6, 5]
+
+
+def test_same_topology_is_names_in_order_and_parents():
+    from nmb_lightning.motion.skeleton import same_topology
+
+    names, parents = ["root", "spine", "head"], np.array([-1, 0, 1])
+    assert same_topology(names, parents, tuple(names), [-1, 0, 1])  # lists, tuples, arrays
+    assert not same_topology(names, parents, ["root", "head", "spine"], parents)  # order
+    assert not same_topology(names, parents, names, [-1, 0, 0])  # another parent
+    assert not same_topology(names, parents, names[:2], parents[:2])  # fewer joints
