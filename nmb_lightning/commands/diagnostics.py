@@ -11,6 +11,7 @@ from ..evaluation.diagnostics import diagnose_checkpoint, diagnose_files, format
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ..blending.pipeline import engine_options
     from ..utils.fs import atomic_write_text
     from ..utils.runs import provenance
 
@@ -39,11 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     named = []
     if args.files is not None and len(args.files) % 2:
         parser.error("--files takes pairs: REF TGT [REF TGT ...]")
-    options = {  # the engine's inference options (make_engine's keywords)
-        "invert_from": args.invert_from,
-        "keep_input": args.keep_input,
-        "feather": args.feather,
-    }
+    options = engine_options(vars(args))  # the engine's inference options the flags set
     try:
         if args.files:
             for ckpt in args.checkpoints:

@@ -55,14 +55,6 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     )
 
 
-def _initial_weights(cfg: DictConfig):
-    """The network ``init_from=`` names, loaded before any data work so a wrong path or a
-    foreign file fails first."""
-    from ..blending.checkpoint import load_checkpoint
-
-    return load_checkpoint(cfg.init_from)
-
-
 def _load_initial_weights(module, start, cfg: DictConfig) -> None:
     """Fine-tuning: copy ``start``'s weights (its averaged ones where it kept them) into the
     new run's network. The architecture must be the one this run configures; a difference is
@@ -90,7 +82,11 @@ def train(cfg: DictConfig) -> dict[str, float]:
         raise FileNotFoundError(f"ckpt_path={cfg.ckpt_path}: no such checkpoint file")
     if cfg.get("ckpt_path") and cfg.get("init_from"):
         raise ValueError("ckpt_path= resumes a run and init_from= starts a new one: pass one")
-    start = _initial_weights(cfg) if cfg.get("init_from") else None
+    start = None  # fine-tuning's weights, loaded before any data work: a bad file fails first
+    if cfg.get("init_from"):
+        from ..blending.checkpoint import load_checkpoint
+
+        start = load_checkpoint(cfg.init_from)
     L.seed_everything(cfg.seed, workers=True)
     loggers = _instantiate_all(cfg.get("logger"))
     callbacks = _instantiate_all(cfg.get("callbacks"))

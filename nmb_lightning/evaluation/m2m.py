@@ -48,6 +48,9 @@ class CorrespondenceError(ValueError):
     """Two skeletons without a correspondence M2M can use."""
 
 
+CHANNELS = ("rotations", "all")  # what the source may set on corresponded joints
+
+
 @dataclass(frozen=True)
 class M2MConfig:
     """The released code's defaults."""
@@ -243,7 +246,7 @@ def _projection(
     the root is corresponded); ``all``: every channel of a pair."""
     from ..motion.features import POS, ROT, VEL
 
-    if channels not in ("rotations", "all"):
+    if channels not in CHANNELS:
         raise ValueError(f"M2M channels must be 'rotations' or 'all', got {channels!r}")
     proj = torch.zeros(j_t * feat, j_s * feat, dtype=torch.float64, device=dev)
     mask = torch.zeros(j_t * feat, dtype=torch.float64, device=dev)
@@ -276,7 +279,7 @@ class M2MSetup:
     def __post_init__(self) -> None:
         if self.examples not in EXAMPLES:
             raise ValueError(f"m2m.examples must be one of {', '.join(EXAMPLES)}")
-        if self.channels not in ("rotations", "all"):
+        if self.channels not in CHANNELS:
             raise ValueError("m2m.channels must be rotations or all")
 
     def run(

@@ -69,8 +69,6 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     from ..data.cache import save_npz
     from ..utils.fs import atomic_write_text
     from ..utils.runs import provenance
-
-    started = provenance("nmb_lightning.evaluate")  # the code it starts on, not ends on
     from . import (
         METHODS,
         EvalConfig,
@@ -81,6 +79,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         write_pairs,
     )
     from .protocol import STRIP_FILE
+
+    started = provenance("nmb_lightning.evaluate")  # the code it starts on, not ends on
 
     for s in cfg.settings:
         check_setting(s)
@@ -174,7 +174,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
                 seed=int(cfg.seed),
                 limit=cfg.pairs.limit,
                 method="m2m",
-                m2m=m2m_setup(cfg),
+                m2m=ecfg.m2m,
             )
     table = render(record)
     atomic_write_text(out / "metrics.json", json.dumps(record, indent=1) + "\n")
