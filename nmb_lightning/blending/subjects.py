@@ -265,11 +265,14 @@ def subject_from_raw(
     face_tables: tuple[str, ...] = (),
 ) -> Subject:
     """A whole raw BVH clip (no 200-frame slicing) of a cached character, canonicalised
-    against the character's rest clip found under ``raw_dir``."""
+    against the character's rest clip found under ``raw_dir``, with the face joints the
+    character was prepared with (``face_joints`` overrides them)."""
     from ..motion import Character, read_clip
 
     rec = data.record
     rest = read_clip(Path(raw_dir) / rec.rest_source)
+    if not face_joints and rec.face_joints:
+        face_joints = [rec.joint_names[i] for i in rec.face_joints]
     character = Character.from_rest_clip(
         rest, data.name, face_joints, face_tables=face_tables, group=rec.group
     )

@@ -177,11 +177,19 @@ def _listed_characters(raw_dir: Path) -> set[str] | None:
     return set(rows)
 
 
+def dataset_tables(raw_dir: Path, name: str) -> list[Path]:
+    """The dataset's own table ``name`` for ``raw_dir``, nearest first: its own, and for one
+    character's folder (BVHs directly inside, as a blended file's folder) the dataset's above
+    it, so a file of a generated zoo finds the zoo's face joints and groups."""
+    dirs = [raw_dir, raw_dir.parent] if any(raw_dir.glob("*.bvh")) else [raw_dir]
+    return [d / name for d in dirs if (d / name).is_file()]
+
+
 def dataset_groups(raw_dir: Path) -> dict[str, str]:
-    """Character → group: the Truebones table, overridden by ``<raw>/characters.tsv``."""
+    """Character → group: the Truebones table, overridden by the dataset's ``characters.tsv``
+    (:func:`dataset_tables`)."""
     groups = {k: v.group for k, v in truebones_characters().items()}
-    table = raw_dir / DATASET_GROUP_TABLE
-    if table.exists():
+    for table in reversed(dataset_tables(raw_dir, DATASET_GROUP_TABLE)):  # nearest wins
         for ln in table.read_text().splitlines()[1:]:
             parts = ln.split("\t")
             if len(parts) >= 2 and not ln.startswith("#"):
@@ -384,7 +392,7 @@ def preprocess(
     emb = make_embedder(embedder)
     settings = settings_for(embedder, emb.dim)
     old_manifest = _check_out_dir(out_dir, settings, overwrite)
-    tables = tuple(str(p) for p in [raw_dir / DATASET_FACE_TABLE] if p.exists())
+    tables = tuple(str(p) for p in dataset_tables(raw_dir, DATASET_FACE_TABLE))
     jobs = [
         _Job(
             n,

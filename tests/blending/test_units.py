@@ -163,3 +163,25 @@ def test_committed_groundtruth_report_rebuilds_from_its_records():
         for n in ("gt100", "gt20_ddim", "gt20_even")
     ]
     assert markdown(records) + "\n" == (root / "blend_groundtruth.md").read_text()
+
+
+def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_path):
+    """A BVH of a generated zoo, given by path: its folder's dataset tables (face joints,
+    groups) are the zoo root's, so it prepares without face_joints= and gives the features
+    the zoo's own cache holds for it."""
+    from nmb_lightning.blending.subjects import load_subject
+    from nmb_lightning.data.cache import open_cache
+    from nmb_lightning.data.preprocess import preprocess
+
+    preprocess(zoo, tmp_path / "cache", embedder="zeros", character="Chick", progress=False)
+    cache = open_cache(tmp_path / "cache")
+    sub = load_subject(
+        str(zoo / "Chick" / "__Attack.bvh"), None, side_cache_root=tmp_path / "side",
+        embedder="zeros",
+    )  # fmt: skip
+    rec = cache.characters["Chick"]
+    assert sub.character.record.group == rec.group == "bipeds"
+    assert sub.character.record.face_joints == rec.face_joints
+    clip = next(c for c in rec.clips if c.source == "Chick/__Attack.bvh")
+    assert clip.n_frames == sub.n_frames  # one slice: the whole clip
+    np.testing.assert_allclose(sub.features, cache.load_clip("Chick", clip.stem), atol=1e-5)
