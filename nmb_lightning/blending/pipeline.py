@@ -91,7 +91,7 @@ def load_subjects(
     specs: list[str],
     *,
     cache_dir: str | Path | None = None,
-    side_cache_root: str | Path | None = None,
+    names_dir: str | Path | None = None,
     face_joints: list[str] | None = None,
 ) -> list[Subject]:
     """Clip references resolved for this model: cached clips need its dataset cache
@@ -101,16 +101,16 @@ def load_subjects(
     files_only = all(Path(s).suffix.lower() == ".bvh" for s in specs)
     cache = model.open_cache(cache_dir, zoo=not files_only)
     trained = model.config.characters or (cache_stats(cache) if cache is not None else {})
-    if side_cache_root is None:  # prepared BVH folders: beside the data, else the outputs
+    if names_dir is None:  # BVH files' name embeddings: beside the data, else the outputs
         data = Path(model.config.data_dir) if model.config.data_dir else None
-        side_cache_root = (
+        names_dir = (
             (data if data is not None and data.is_dir() else Path("outputs")) / "cache" / "adhoc"
         )
     return [
         load_subject(
             s,
             cache,
-            side_cache_root=Path(side_cache_root),
+            names_dir=Path(names_dir),
             trained=trained,
             face_joints=face_joints,
             embedder=model.config.embedder,
@@ -139,7 +139,7 @@ def blend_clips(
     face_joints: list[str] | None = None,
     gif: bool = True,
     mp4: bool = False,
-    side_cache_root: str | Path | None = None,
+    names_dir: str | Path | None = None,
     cache_dir: str | Path | None = None,
     device: str = "cpu",
     ref_range: list[int] | None = None,
@@ -157,7 +157,7 @@ def blend_clips(
                 model,
                 specs,
                 cache_dir=cache_dir,
-                side_cache_root=side_cache_root,
+                names_dir=names_dir,
                 face_joints=face_joints,
             )
         )

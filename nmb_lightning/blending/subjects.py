@@ -1,22 +1,22 @@
 """What a blend is made of: a clip on a character, with everything the model conditions on.
 
 A clip comes from the training cache (``Character/stem`` or a unique ``stem``), from a BVH file
-(canonicalised against its character's rest clip; a folder not in the cache is preprocessed
-on the fly into a side cache, e.g. an unseen human), or is only a character's rest pose
+(its folder's character prepared in memory by preprocessing's own ingest path,
+``data.preprocess.prepare_character``, e.g. an unseen human), or is only a character's rest pose
 (``Character``: retargeting needs the skeleton, not a motion).
 """
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..data.cache import CharacterRecord, MotionCache, open_cache
+from ..data.cache import CharacterRecord, MotionCache
 from ..data.dataset import model_sample
+from ..data.names import embed_names
 from ..model.inference_config import TrainedCharacter, trained_stats
 from ..motion.skeleton import same_topology
 
@@ -95,13 +95,22 @@ class SubjectError(ValueError):
 def character_data(
     cache: MotionCache, name: str, trained: Mapping[str, TrainedCharacter] | None = None
 ) -> CharacterConditions:
-    """A cached character's conditions; ``trained``: the model's characters, whose
-    normalisation wins for the same skeleton (a side cache of a trained character's BVH)."""
-    rec = cache.characters[name]
-    stats = trained_stats(trained or {}, name, rec.joint_names, rec.arrays["parents"])
+    """A cached character's conditions (``trained``: see :func:`conditions`)."""
+    return conditions(cache.characters[name], cache.name_embeddings(name), trained)
+
+
+def conditions(
+    rec: CharacterRecord,
+    names: np.ndarray,
+    trained: Mapping[str, TrainedCharacter] | None = None,
+) -> CharacterConditions:
+    """A prepared character's conditions, ``names`` its joints' embeddings; ``trained``: the
+    model's characters, whose normalisation wins for the same skeleton (a BVH file of a
+    trained character)."""
+    stats = trained_stats(trained or {}, rec.name, rec.joint_names, rec.arrays["parents"])
     mean, std = (stats.mean, stats.std) if stats else (rec.arrays["mean"], rec.arrays["std"])
     return CharacterConditions(
-        name, rec, cache.name_embeddings(name), mean.astype(np.float32), std.astype(np.float32)
+        rec.name, rec, names, mean.astype(np.float32), std.astype(np.float32)
     )
 
 
@@ -145,20 +154,21 @@ def load_subject(
     spec: str,
     cache: MotionCache | None,
     *,
-    side_cache_root: Path,
+    names_dir: Path,
     trained: Mapping[str, TrainedCharacter] | None = None,
     face_joints: list[str] | None = None,
     embedder: str = "minilm",
 ) -> Subject:
     """Resolve a clip reference (see the module docstring). ``cache`` None: no dataset cache
     at hand, only BVH files resolve; ``trained``: the model's characters (their
-    normalisation), default the cache's."""
+    normalisation), default the cache's; ``names_dir``: where BVH files' joint-name
+    embeddings are kept between runs."""
     if trained is None:
         trained = cache_stats(cache) if cache is not None else {}
     path = Path(spec).expanduser()
     if cache is None:
         if path.suffix.lower() == ".bvh" or path.exists():
-            return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
+            return _subject_from_bvh(path, trained, names_dir, face_joints, embedder)
         raise SubjectError(
             f"{spec}: not a BVH file, and no dataset cache is at hand for cached "
             "clips or characters (pass cache_dir=<the training cache>)"
@@ -174,7 +184,7 @@ def load_subject(
         ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
         return Subject(data, rest, None, ft, f"{spec} rest pose")
     if path.suffix.lower() == ".bvh" or path.exists():
-        return _subject_from_bvh(path, trained, side_cache_root, face_joints, embedder)
+        return _subject_from_bvh(path, trained, names_dir, face_joints, embedder)
     names = ", ".join(sorted(cache.characters)[:8])
     raise SubjectError(
         f"{spec}: not a BVH file, a cached clip (Character/stem) or a character "
@@ -185,75 +195,62 @@ def load_subject(
 def _subject_from_bvh(
     path: Path,
     trained: Mapping[str, TrainedCharacter],
-    side_root: Path,
+    names_dir: Path,
     face_joints: list[str] | None,
     embedder: str,
 ) -> Subject:
+    """A BVH file on its folder's character, read through the one ingest path (the folder's
+    files each read once; its normalisation the trained character's when the model knows
+    this skeleton, else the folder's); ``names_dir`` keeps the joint names' embeddings."""
     if path.is_dir():
         raise SubjectError(f"{path}: is a directory, not a BVH file")
     if not path.is_file():
         raise SubjectError(f"{path}: no such BVH file")
+    from ..data.preprocess import (
+        DATASET_FACE_TABLE,
+        dataset_groups,
+        dataset_tables,
+        prepare_character,
+    )
     from ..motion import choose_rest_file, read_clip
 
-    folder = path.resolve().parent
-    rest_file = choose_rest_file(list(folder.glob("*.bvh")))
-    same = True
-    if rest_file.resolve() != path.resolve():
-        mine, rest = read_clip(path), read_clip(rest_file)
-        same = same_topology(mine.names, mine.parents, rest.names, rest.parents)
-    if same:  # the folder's character (the criterion preprocessing applies: names, parents)
-        return _prepared(path, folder, folder.name, trained, side_root, face_joints, embedder)
-    # a folder mixing skeletons (e.g. humans from several sources): the file stands alone,
-    # its own first frame giving the rest pose
-    alone = (
-        side_root
-        / "files"
-        / hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]
-        / path.stem
-    )
-    alone.mkdir(parents=True, exist_ok=True)
-    link = alone / path.name
-    if not link.exists():
-        link.symlink_to(path.resolve())
-    return _prepared(link, alone, path.stem, trained, side_root, face_joints, embedder, shown=path)
-
-
-def _prepared(
-    path: Path,
-    folder: Path,
-    name: str,
-    trained: Mapping[str, TrainedCharacter],
-    side_root: Path,
-    face_joints: list[str] | None,
-    embedder: str,
-    shown: Path | None = None,
-) -> Subject:
-    from ..data.preprocess import preprocess
-
-    shown = shown or path
-    key = hashlib.sha256(f"{folder}|{face_joints}".encode()).hexdigest()[:12]
-    side = side_root / f"{name}-{key}"
-    preprocess(
+    path = path.resolve()
+    folder = path.parent
+    files = sorted(folder.glob("*.bvh"))
+    name, rest_file, read = folder.name, choose_rest_file(files), {}
+    if rest_file != path:
+        read = {path: read_clip(path), rest_file: read_clip(rest_file)}
+        mine, rest = read[path], read[rest_file]
+        if not same_topology(mine.names, mine.parents, rest.names, rest.parents):
+            # a folder mixing skeletons (e.g. humans from several sources): the file stands
+            # alone, its own first frame giving the rest pose
+            name, files = path.stem, [path]
+    prep = prepare_character(
+        name,
+        files,
         folder,
-        side,
-        embedder=embedder,
-        character=name,
+        group=dataset_groups(folder).get(name, "unknown"),
+        face_tables=tuple(str(t) for t in dataset_tables(folder, DATASET_FACE_TABLE)),
         face_joints=face_joints,
-        keep_bvh=False,
-        progress=False,
-        overwrite=True,
+        read=read,
     )
-    side_cache = open_cache(side)
-    skipped = {p: why for _, p, why in side_cache.manifest.get("skipped", [])}
-    if path.name in skipped:  # the file's own problem first: it says the most
-        raise SubjectError(f"{shown}: {skipped[path.name]}")
-    if name not in side_cache.characters:
-        why = side_cache.manifest.get("empty_characters", {}).get(name, "no usable clip")
-        raise SubjectError(f"{shown}: cannot be prepared ({why})")
-    data = character_data(side_cache, name, trained)
-    sub = subject_from_raw(path, data, folder, face_joints=face_joints)
-    sub.source = str(shown)
-    return sub
+    why = dict(prep.skipped).get(path.name)
+    if why is not None:  # the file's own problem first: it says the most
+        raise SubjectError(f"{path}: {why}")
+    if prep.record is None or prep.character is None:
+        raise SubjectError(f"{path}: cannot be prepared ({prep.empty_reason or 'no usable clip'})")
+    rec = prep.record
+    names = embed_names(rec.clean_names, embedder, names_dir / f"names-{embedder}.npz")
+    data = conditions(rec, names, trained)
+    motion = prep.motions[path]
+    if motion.n_frames < 3:
+        raise SubjectError(f"{path}: {motion.n_frames} frame(s); a clip needs at least 3")
+    try:
+        feats = prep.character.features(motion)
+    except ValueError as exc:
+        raise SubjectError(f"{path}: {exc}") from None
+    extra = {"character": prep.character, "motion": motion}
+    return Subject(data, feats, path.stem, motion.frame_time, str(path), extra)
 
 
 def subject_from_raw(

@@ -50,7 +50,7 @@ def _blend(cfg: DictConfig) -> dict:
         mp4=bool(cfg.mp4),
         device=cfg.device,
         cache_dir=cfg.get("cache_dir"),
-        side_cache_root=Path(cfg.paths.data_dir) / "cache" / "adhoc",
+        names_dir=Path(cfg.paths.data_dir) / "cache" / "adhoc",
         ref_range=_range(cfg.ref_range),
         tgt_range=_range(cfg.tgt_range),
         engine=engine,

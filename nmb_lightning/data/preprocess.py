@@ -24,6 +24,7 @@ from ..motion import (
     BVHError,
     Character,
     FaceJointsError,
+    Motion,
     SkeletonMismatchError,
     choose_rest_file,
     read_clip,
@@ -263,59 +264,120 @@ def process_character(job: _Job) -> PreprocessOutcome:
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
         shutil.rmtree(cdir)
     result = PreprocessOutcome(job.name, "done", input_hash=digest)
+    prep = prepare_character(
+        job.name,
+        job.files,
+        job.raw_dir,
+        group=job.group,
+        face_tables=job.face_tables,
+        face_joints=job.face_joints,
+        strict=job.strict,
+        input_hash=digest,
+        keep_canonical=job.keep_bvh,
+    )
+    result.skipped = prep.skipped
+    if prep.record is None:
+        return _empty(result, prep.empty_reason, t0)
+    record = prep.record
+    for k, (clip, x) in enumerate(zip(record.clips, prep.features, strict=True)):
+        save_npy(cdir / "clips" / f"{clip.stem}.npy", x.astype(np.float32))
+        if job.keep_bvh:
+            save_bvh(prep.canonical[k], cdir / "clips" / f"{clip.stem}.bvh")
+    write_character(job.out_dir, record)
+    result.clips, result.frames = len(record.clips), sum(c.n_frames for c in record.clips)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+@dataclass
+class PreparedCharacter:
+    """One character's BVH files, each read once, made into what the cache holds: the
+    character (its rest pose: canonicalises any further clip of it), every usable clip slice's
+    features and canonical motion, and its record (``None`` with ``empty_reason`` when no clip
+    is usable). Preprocessing writes it; blending a BVH file uses it as it is."""
+
+    character: Character | None
+    motions: dict[Path, Motion]
+    record: CharacterRecord | None
+    features: list[np.ndarray] = field(default_factory=list)
+    canonical: list[Motion] = field(default_factory=list)  # with keep_canonical only
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    empty_reason: str = ""
+
+
+def prepare_character(
+    name: str,
+    files: list[Path],
+    raw_dir: Path,
+    *,
+    group: str = "unknown",
+    face_tables: tuple[str, ...] = (),
+    face_joints: tuple[str, ...] | list[str] | None = None,
+    strict: bool = False,
+    input_hash: str = "",
+    keep_canonical: bool = False,
+    read: dict[Path, Motion] | None = None,
+) -> PreparedCharacter:
+    """Read, canonicalise and featurise one character's files (spec G.2, A.3–A.7, B): the one
+    ingest path of preprocessing and of blending a BVH file. Unreadable files and clips whose
+    joints differ from the rest clip are listed in ``skipped`` (``strict``: raise instead);
+    ``keep_canonical``: keep each slice's canonical motion too (to write it as a BVH);
+    ``read``: files the caller has read already (not read again)."""
+    skipped: list[tuple[str, str]] = []
 
     def rel(p: Path) -> str:
-        return str(p.relative_to(job.raw_dir))
+        return str(p.relative_to(raw_dir))
 
     motions = {}
-    for f in job.files:
+    for f in files:
         try:
-            motions[f] = read_clip(f)
+            motions[f] = read[f] if read and f in read else read_clip(f)
         except BVHError as exc:
-            if job.strict:
+            if strict:
                 raise PreprocessError(str(exc)) from None
-            result.skipped.append(
-                (rel(f), exc.reason + (f" (line {exc.line})" if exc.line else ""))
-            )
+            skipped.append((rel(f), exc.reason + (f" (line {exc.line})" if exc.line else "")))
     if not motions:
-        return _empty(result, "no readable BVH file", t0)
+        return PreparedCharacter(
+            None, motions, None, skipped=skipped, empty_reason="no readable BVH file"
+        )
     rest_file = choose_rest_file(list(motions))
     try:
         character = Character.from_rest_clip(
             motions[rest_file],
-            job.name,
-            job.face_joints,
-            face_tables=job.face_tables,
-            group=job.group,
+            name,
+            list(face_joints) if face_joints else None,
+            face_tables=face_tables,
+            group=group,
         )
     except (FaceJointsError, ValueError) as exc:
-        if job.strict:
-            raise PreprocessError(f"{job.name}: {exc}") from None
-        return _empty(result, str(exc), t0)
+        if strict:
+            raise PreprocessError(f"{name}: {exc}") from None
+        return PreparedCharacter(None, motions, None, skipped=skipped, empty_reason=str(exc))
     is_tpose = "tpos" in str(rest_file).lower()
-    clips, feats = [], []
+    clips, feats, canons = [], [], []
     for f, motion in motions.items():
         if is_tpose and f == rest_file:
             continue  # a dedicated T-pose file conditions the model but is not a motion (G.2)
         try:
             for k, (a, b) in enumerate(split_ranges(motion.n_frames)):
                 if b - a < 2:
-                    result.skipped.append((rel(f), f"slice [{a}, {b}) has fewer than 2 frames"))
+                    skipped.append((rel(f), f"slice [{a}, {b}) has fewer than 2 frames"))
                     continue
                 canon, x = character.process(motion.slice(a, b))
-                stem = f"{job.name}_{f.stem}_{k}"
-                save_npy(cdir / "clips" / f"{stem}.npy", x.astype(np.float32))
-                if job.keep_bvh:
-                    save_bvh(canon, cdir / "clips" / f"{stem}.bvh")
-                clips.append(ClipRecord(stem, len(x), rel(f), (a, b), motion.frame_time))
+                clips.append(
+                    ClipRecord(f"{name}_{f.stem}_{k}", len(x), rel(f), (a, b), motion.frame_time)
+                )
                 feats.append(x)
+                if keep_canonical:
+                    canons.append(canon)
         except SkeletonMismatchError as exc:
-            if job.strict:
+            if strict:
                 raise PreprocessError(str(exc)) from None
-            result.skipped.append((rel(f), f"joints differ from the rest clip {rel(rest_file)}"))
+            skipped.append((rel(f), f"joints differ from the rest clip {rel(rest_file)}"))
     if not clips:
-        shutil.rmtree(cdir, ignore_errors=True)
-        return _empty(result, "every clip was skipped", t0)
+        return PreparedCharacter(
+            character, motions, None, skipped=skipped, empty_reason="every clip was skipped"
+        )
     rest_motion = motions[rest_file]
     if rest_motion.n_frames < 2:  # features need two frames; a still pose repeats itself
         rest_motion = rest_motion.replace(
@@ -326,8 +388,8 @@ def process_character(job: _Job) -> PreprocessOutcome:
     mean, std = pooled_stats(feats)
     skel = character.canonical(rest_motion).skeleton
     record = CharacterRecord(
-        name=job.name,
-        group=job.group,
+        name=name,
+        group=group,
         joint_names=list(skel.names),
         clean_names=[clean_joint_name(n) for n in skel.names],
         face_joints=list(character.rest.face_joints),
@@ -338,7 +400,7 @@ def process_character(job: _Job) -> PreprocessOutcome:
         yaw_deg=character.rest.yaw_deg,
         rest_source=rel(rest_file),
         clips=clips,
-        input_hash=digest,
+        input_hash=input_hash,
         arrays={
             "parents": skel.parents,
             "offsets": skel.offsets,
@@ -353,10 +415,7 @@ def process_character(job: _Job) -> PreprocessOutcome:
             "facing": character.rest.facing,
         },
     )
-    write_character(job.out_dir, record)
-    result.clips, result.frames = len(clips), sum(c.n_frames for c in clips)
-    result.seconds = time.perf_counter() - t0
-    return result
+    return PreparedCharacter(character, motions, record, feats, canons, skipped)
 
 
 def _empty(result: PreprocessOutcome, reason: str, t0: float) -> PreprocessOutcome:

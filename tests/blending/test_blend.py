@@ -104,7 +104,7 @@ def test_real_truebones_and_unseen_human_files(tiny_model, shared_data, tmp_path
         str(clip),
         "Wolf/Wolf___Run_0",
         tmp_path / "tb",
-        side_cache_root=tmp_path / "side",
+        names_dir=tmp_path / "side",
         overlap=20,
         **FAST,
     )
@@ -116,7 +116,7 @@ def test_real_truebones_and_unseen_human_files(tiny_model, shared_data, tmp_path
         str(human),
         "Wolf/Wolf___Run_0",
         tmp_path / "h",
-        side_cache_root=tmp_path / "side",
+        names_dir=tmp_path / "side",
         mode="retarget",
         **FAST,
     )

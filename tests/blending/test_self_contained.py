@@ -43,7 +43,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
         walk,
         run,
         tmp_path / "a",
-        side_cache_root=tmp_path / "side_a",
+        names_dir=tmp_path / "side_a",
         **FAST,
     )
     shared = tmp_path / "shared" / "model.ckpt"  # only the checkpoint travels
@@ -53,9 +53,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
 
     model = load_checkpoint(shared)
     assert "Wolf" in model.config.characters
-    alone = blend_clips(
-        model, walk, run, tmp_path / "b", side_cache_root=tmp_path / "side_b", **FAST
-    )
+    alone = blend_clips(model, walk, run, tmp_path / "b", names_dir=tmp_path / "side_b", **FAST)
     # the training normalisation came with the checkpoint: the same blend, bit for bit
     np.testing.assert_array_equal(alone.ref.character.mean, model.config.characters["Wolf"].mean)
     np.testing.assert_array_equal(alone.ref.character.mean, with_cache.ref.character.mean)
@@ -63,7 +61,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
     assert load_bvh(tmp_path / "b" / "blend.bvh").n_frames == alone.result.timeline.n_out
 
     cross = blend_clips(
-        model, walk, str(unseen), tmp_path / "c", side_cache_root=tmp_path / "side_b", **FAST
+        model, walk, str(unseen), tmp_path / "c", names_dir=tmp_path / "side_b", **FAST
     )
     assert cross.result.timeline.mode == "cross"
     assert cross.tgt.character.record.joint_names[0].startswith("Unseen_")
@@ -76,7 +74,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
             "Wolf/Wolf___Walk_0",
             run,
             tmp_path / "d",
-            side_cache_root=tmp_path / "side_b",
+            names_dir=tmp_path / "side_b",
             **FAST,
         )
     with pytest.raises(CheckpointError, match="training cache .* is not on this machine"):
@@ -106,4 +104,6 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
     )
     assert res.returncode == 0, res.stderr[-2000:]
     assert (empty / "out" / "blend.bvh").exists()
-    assert (tmp_path / "mine" / "cache" / "adhoc").is_dir()  # prepared files went there
+    # the file's joint-name embeddings are kept beside the user's data, nothing else
+    adhoc = tmp_path / "mine" / "cache" / "adhoc"
+    assert [p.name for p in adhoc.iterdir()] == ["names-zeros.npz"]

@@ -165,18 +165,29 @@ def test_committed_groundtruth_report_rebuilds_from_its_records():
     assert markdown(records) + "\n" == (root / "blend_groundtruth.md").read_text()
 
 
-def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_path):
+def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_path, monkeypatch):
     """A BVH of a generated zoo, given by path: its folder's dataset tables (face joints,
     groups) are the zoo root's, so it prepares without face_joints= and gives the features
-    the zoo's own cache holds for it."""
+    the zoo's own cache holds for it, through preprocessing's own ingest path, each of the
+    folder's files read once."""
+    import nmb_lightning.data.preprocess as prep_mod
+    import nmb_lightning.motion as motion_mod
     from nmb_lightning.blending.subjects import load_subject
     from nmb_lightning.data.cache import open_cache
     from nmb_lightning.data.preprocess import preprocess
 
     preprocess(zoo, tmp_path / "cache", embedder="zeros", character="Chick", progress=False)
     cache = open_cache(tmp_path / "cache")
+    reads: list[str] = []
+
+    def counted(path, *a, **k):
+        reads.append(Path(path).name)
+        return read_clip(path, *a, **k)
+
+    monkeypatch.setattr(prep_mod, "read_clip", counted)
+    monkeypatch.setattr(motion_mod, "read_clip", counted)
     sub = load_subject(
-        str(zoo / "Chick" / "__Attack.bvh"), None, side_cache_root=tmp_path / "side",
+        str(zoo / "Chick" / "__Attack.bvh"), None, names_dir=tmp_path / "side",
         embedder="zeros",
     )  # fmt: skip
     rec = cache.characters["Chick"]
@@ -185,3 +196,4 @@ def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_pat
     clip = next(c for c in rec.clips if c.source == "Chick/__Attack.bvh")
     assert clip.n_frames == sub.n_frames  # one slice: the whole clip
     np.testing.assert_allclose(sub.features, cache.load_clip("Chick", clip.stem), atol=1e-5)
+    assert sorted(reads) == sorted(p.name for p in (zoo / "Chick").glob("*.bvh"))
