@@ -51,6 +51,8 @@ m2m:                     # how the m2m baseline runs (defaults: as the released 
 metric_source: export    # export: positions of the written BVH (spec F.2) | features: before export
 probes: true             # k-NN latent probes (group, action) and a t-SNE picture
 groundtruth: true        # on the zoo: errors against its exact retargeting/blending references
+fid_study: false         # in_skel: FID of real frames and of each method split into its terms
+                         # (evaluation/fid_study.py; on the zoo also its exact transitions)
 device: cpu
 out_dir: ${hydra:runtime.output_dir}
 debug_errors: false

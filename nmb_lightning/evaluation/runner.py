@@ -137,6 +137,11 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             methods = [m for m in methods if m != "anytop"]
         for method in methods:
             results.append(evaluate_pairs(ev, setting, method, pairs, progress))
+    study = None
+    if cfg.get("fid_study") and "in_skel" in cfg.settings:  # why FID ranks as it does
+        from .fid_study import fid_study
+
+        study = fid_study(ev, lists["in_skel"])
     strips = [r.pop("_strip") for r in results if "_strip" in r]
     if strips:  # the first NMB output's frames: what reports draw, without the model
         save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
@@ -149,6 +154,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         "config": OmegaConf.to_container(cfg, resolve=True),
         "results": results,
     }
+    if study is not None:
+        record["fid_study"] = study
     if cfg.probes:
         from .probes import latent_probes
 
@@ -197,6 +204,10 @@ def render(record: dict) -> str:
         text += "\n\nZoo ground truth (canonical units):\n" + groundtruth.table(
             record["groundtruth"]
         )
+    if "fid_study" in record:
+        from .fid_study import table as study_table
+
+        text += "\n\n" + study_table(record["fid_study"])
     if "groundtruth_m2m" in record:
         text += "\n\nZoo ground truth, M2M (retargeting):\n" + groundtruth.table(
             record["groundtruth_m2m"]

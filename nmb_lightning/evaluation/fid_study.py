@@ -1,0 +1,182 @@
+"""Why the paper's FID does not rank real motion first (issue 29): the same pairs, the same
+encoder, the FID of each candidate split into its two terms.
+
+FID (spec F.6) compares a pair's transition codes (30 frames) with a reference set made of the
+codes on both sides of the transition (the reference clip's last n frames and the target's
+first n, n ≤ 60). Its mean term ‖μ_gen − μ_ref‖² measures how close the transition's mean code
+comes to the *mixture* of the two sides, whatever the motion looks like. Beside the methods the
+study scores real frames:
+
+- ``target_opening``: the target's own first frames, real and inside the reference set;
+- ``reference_sample``: as many frames drawn at random from the reference set itself (real,
+  inside the set, from both sides): the score of real motion at this sample size;
+- on the zoo, ``real_transition``: the generator's exact walk→run (etc.) transition, real
+  motion no method saw, against the same reference set built from the same clips.
+
+``python -m nmb_lightning.evaluate ... fid_study=true`` adds the record ``fid_study`` and its
+table to ``metrics.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+
+import numpy as np
+
+from ..blending.subjects import character_data, subject_from_raw
+from ..metrics import functional as F
+from ..motion import read_clip
+from .protocol import Evaluator
+
+METHODS = ("ours_ddim", "nla_euler", "gt")
+REAL = ("target_opening", "reference_sample", "real_transition")
+
+
+def fid_terms(gen: np.ndarray, ref: np.ndarray) -> dict[str, float]:
+    """FID and its mean term ‖μ_gen − μ_ref‖² (the rest is the covariance term)."""
+    diff = np.asarray(gen, np.float64).mean(0) - np.asarray(ref, np.float64).mean(0)
+    return {"fid": F.fid(gen, ref), "mean_term": float(diff @ diff)}
+
+
+def _scored(
+    gen: dict[str, np.ndarray], ref: np.ndarray, rng: np.random.Generator
+) -> dict[str, dict[str, float]]:
+    w = len(next(iter(gen.values())))
+    n = len(ref) // 2  # the reference set is the target's first n codes, then the ref's last n
+    gen = {
+        **gen,
+        "target_opening": ref[: min(w, n)],
+        "reference_sample": ref[rng.choice(len(ref), size=min(w, len(ref)), replace=False)],
+    }
+    return {name: fid_terms(g, ref) for name, g in gen.items()}
+
+
+def study_pairs(ev: Evaluator, pairs: list[tuple[str, str]], method: str = "ours_ddim") -> list:
+    """Per in-skeleton pair: every candidate's FID and mean term against the pair's own
+    reference set (the evaluation's, in its FID encoder)."""
+    rows = []
+    for k, (r, t) in enumerate(pairs):
+        ref, tgt = ev.subject(r), ev.subject(t)
+        recs = {
+            m: ev.run("in_skel", m, ref, tgt, seed=ev.cfg.seed + k) for m in (method, *METHODS[1:])
+        }
+        refs = recs["gt"]["ref_codes"]
+        gen = {m: rec["gen_codes"] for m, rec in recs.items()}
+        rows.append(
+            {
+                "ref": r,
+                "tgt": t,
+                "scores": _scored(gen, refs, np.random.default_rng(ev.cfg.seed + k)),
+            }
+        )
+    return rows
+
+
+def study_ground_truth(ev: Evaluator, method: str = "ours_ddim") -> list:
+    """On the zoo: each ground-truth blend entry's exact transition beside the candidates,
+    the pair being the entry's two whole clips."""
+    from .groundtruth import ground_truth_index
+
+    index_path = ground_truth_index(ev.cache)
+    if index_path is None:
+        return []
+    raw = index_path.parent.parent
+    rows = []
+    for k, entry in enumerate(json.loads(index_path.read_text())["entries"]):
+        if entry["kind"] != "blend" or entry["overlap"] != ev.cfg.overlap:
+            continue
+        data = character_data(ev.cache, entry["character"])
+        ref = subject_from_raw(raw / entry["ref_clip"], data, raw)
+        tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw)
+        recs = {
+            m: ev.run("in_skel", m, ref, tgt, seed=ev.cfg.seed + k) for m in (method, *METHODS[1:])
+        }
+        s, e = recs["gt"]["transition"]
+        o = entry["zones"]["overlap_s"]  # the truth's own transition (its frames, not ref's)
+        _, truth = ref.extra["character"].process(read_clip(raw / entry["gt"]))
+        gen = {m: rec["gen_codes"] for m, rec in recs.items()}
+        gen["real_transition"] = ev.codes(ref, truth.astype(np.float64))[o : o + e - s]
+        rows.append(
+            {
+                "ref": entry["ref_clip"],
+                "tgt": entry["tgt_clip"],
+                "gt": entry["gt"],
+                "scores": _scored(gen, recs["gt"]["ref_codes"], np.random.default_rng(k)),
+            }
+        )
+    return rows
+
+
+def fid_study(ev: Evaluator, pairs: list[tuple[str, str]], method: str = "ours_ddim") -> dict:
+    """The record: per-row scores and, per block, each candidate's means over its rows."""
+    blocks = {"pairs": study_pairs(ev, pairs, method)}
+    zoo = study_ground_truth(ev, method)
+    if zoo:
+        blocks["zoo_ground_truth"] = zoo
+    return {
+        "method": method,
+        **{name: {"rows": rows, "summary": _summary(rows)} for name, rows in blocks.items()},
+    }
+
+
+def _summary(rows: list[dict]) -> dict[str, dict[str, float]]:
+    vals: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    ranks: dict[str, list[int]] = defaultdict(list)
+    for row in rows:
+        order = sorted(row["scores"], key=lambda c: row["scores"][c]["fid"])
+        for c, v in row["scores"].items():
+            vals[c]["fid"].append(v["fid"])
+            vals[c]["mean_term"].append(v["mean_term"])
+            ranks[c].append(order.index(c) + 1)
+    return {
+        c: {
+            "fid": float(np.mean(v["fid"])),
+            "mean_term": float(np.mean(v["mean_term"])),
+            "mean_term_share": float(np.mean(v["mean_term"]) / np.mean(v["fid"])),
+            "rank": float(np.mean(ranks[c])),
+            "first": int(sum(r == 1 for r in ranks[c])),
+            "n": len(v["fid"]),
+        }
+        for c, v in vals.items()
+    }
+
+
+LABELS = {
+    "ours_ddim": "ours (the evaluated model)",
+    "nla_euler": "NLA crossfade",
+    "gt": "hard cut (the protocol's gt row: the target's real opening)",
+    "target_opening": "real: the target's first frames, from the reference set itself",
+    "reference_sample": "real: frames drawn at random from the reference set itself",
+    "real_transition": "real: the zoo generator's exact transition",
+}
+
+
+def table(study: dict) -> str:
+    """The study's tables (one per block), candidates by mean FID."""
+    out = []
+    for name in ("pairs", "zoo_ground_truth"):
+        if name not in study:
+            continue
+        summ = study[name]["summary"]
+        n = max(v["n"] for v in summ.values())
+        title = (
+            f"FID study, {n} in-skeleton pairs (the evaluation's)"
+            if name == "pairs"
+            else f"FID study, {n} zoo ground-truth blends (their two whole clips)"
+        )
+        out += [
+            title + ":",
+            "",
+            "| candidate | FID ↓ | mean term ‖μ_gen − μ_ref‖² | its share of FID | mean rank "
+            "(1 = lowest FID) | rows ranked first |",
+            "|---|---|---|---|---|---|",
+        ]
+        for c in sorted(summ, key=lambda c: summ[c]["fid"]):
+            v = summ[c]
+            out.append(
+                f"| {LABELS.get(c, c)} | {v['fid']:.2f} | {v['mean_term']:.2f} | "
+                f"{100 * v['mean_term_share']:.0f} % | {v['rank']:.1f} | {v['first']}/{v['n']} |"
+            )
+        out.append("")
+    return "\n".join(out).rstrip()
