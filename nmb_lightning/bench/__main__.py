@@ -25,6 +25,7 @@ from . import metrics as _metrics  # noqa: E402,F401
 from . import motion as _motion  # noqa: E402,F401
 from . import network as _network  # noqa: E402,F401
 from . import preprocess as _preprocess  # noqa: E402,F401
+from . import scale as _scale  # noqa: E402,F401
 from . import soak as _soak  # noqa: E402,F401
 from . import train as _train  # noqa: E402,F401
 
