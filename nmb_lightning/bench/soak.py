@@ -1,10 +1,12 @@
 """A long session's memory (issue 30): ``n`` blends of mixed skeletons (in-skeleton and cross
 pairs of the zoo) in one process through the engine the add-on and evaluation use, with the
-inversion cache on and bounded. The pairs are gone through in passes (the crop shifted each
-pass, so every pass brings new clips to the cache): the resident memory after the first pass
-against after the last is what a leak would grow; the peak after the first 20 blends against
-the end is the issue's figure (it also grows when a later pair is simply larger). Random
-weights of the main job's size: memory does not depend on the weights."""
+inversion cache on and bounded (in entries and in bytes: with ``keep_input`` an entry is a
+clip's whole inversion trajectory, and a cache bounded by entries alone grew by ~100 MB while
+it filled, which was this benchmark's growth). The pairs are gone through in passes (the crop
+shifted each pass, so every pass brings new clips to the cache): the resident memory after the
+first pass against after the last is what a leak would grow; the peak after the first 20
+blends against the end is the issue's figure (it also grows when a later pair is simply
+larger). Random weights of the main job's size: memory does not depend on the weights."""
 
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ WARM = 20
 PAIRS = 40  # per pass: 5 passes of 40 pairs
 STEPS = 5
 CACHE_BOUND = 64
+CACHE_MB = 32  # keep_input entries hold whole trajectories: the bytes bind first
 
 
 def _rss_mb() -> float:
@@ -57,7 +60,7 @@ def soak(cache_dir: str, blends: int, out) -> None:
     )
     pairs = [p for two in both for p in two][:PAIRS]  # in-skeleton and cross, interleaved
     engine = BlendEngine(build_model(cache.embedding_dim, **QUICKSTART), keep_input=True)
-    engine.inversions = InversionCache(CACHE_BOUND)
+    engine.inversions = InversionCache(CACHE_BOUND, max_mb=CACHE_MB)
     rss, current = [], {}
     for k in range(blends):
         r, t = pairs[k % len(pairs)]
@@ -77,6 +80,7 @@ def soak(cache_dir: str, blends: int, out) -> None:
             "current_last_pass": current[max(current)],
             "passes": max(current),
             "cache_entries": len(engine.inversions),
+            "cache_mb": engine.inversions.bytes / 2**20,
             "pairs": len(pairs),
         }
     )
@@ -94,7 +98,8 @@ def bench_soak(repeats: int) -> list[Result]:
     growth = got["rss_end"] / got["rss_warm"] - 1
     note = (
         f"{BLENDS} blends ({got['pairs']} zoo pairs, in-skeleton and cross, crop shifted each "
-        f"round), {STEPS} DDIM steps, keep_input, inversion cache bound {CACHE_BOUND}; "
+        f"round), {STEPS} DDIM steps, keep_input, inversion cache bound {CACHE_BOUND} "
+        f"entries / {CACHE_MB} MB ({got['cache_mb']:.0f} MB held at the end); "
         "target: growth <= 10 % after the first 20"
     )
     return [

@@ -105,13 +105,19 @@ def inversion_key(
 
 
 class InversionCache:
-    """Inverted noise by :func:`inversion_key`, at most ``size`` clips (oldest dropped).
+    """Inverted noise by :func:`inversion_key`, at most ``size`` clips and ``max_mb`` of
+    tensors (oldest dropped first).
 
-    It belongs to one engine, i.e. one network: the key does not cover the weights."""
+    An entry is a clip's noise, or with ``keep_input`` its whole inversion trajectory (every
+    step's state: 21 × a clip at 20 steps, ~8 MB for a 200-frame Boa), so the bound is in
+    bytes as well as entries: a long session's memory then stops growing at the bound
+    (``bench soak``). It belongs to one engine, i.e. one network: the key does not cover the
+    weights."""
 
-    def __init__(self, size: int = 512):
-        self.size = size
+    def __init__(self, size: int = 512, max_mb: float = 1024.0):
+        self.size, self.max_bytes = size, int(max_mb * 2**20)
         self._store: OrderedDict[str, torch.Tensor] = OrderedDict()
+        self.bytes = 0
         self.hits = self.misses = 0
 
     def __contains__(self, key: str) -> bool:
@@ -127,9 +133,18 @@ class InversionCache:
 
     def put(self, key: str, noise: torch.Tensor) -> None:
         self.misses += 1
+        if key in self._store:
+            self.bytes -= _nbytes(self._store.pop(key))
         self._store[key] = noise.clone()  # not a view of the whole batch's noise
-        while len(self._store) > self.size:
-            self._store.popitem(last=False)
+        self.bytes += _nbytes(self._store[key])
+        while len(self._store) > 1 and (
+            len(self._store) > self.size or self.bytes > self.max_bytes
+        ):
+            self.bytes -= _nbytes(self._store.popitem(last=False)[1])
+
+
+def _nbytes(t: torch.Tensor) -> int:
+    return t.numel() * t.element_size()
 
 
 class BlendEngine:

@@ -112,6 +112,28 @@ def test_an_inversion_cache_inverts_each_clip_once_and_changes_nothing(tiny_mode
     assert len(cached.inversions) == 5
 
 
+def test_the_inversion_cache_is_bounded_in_bytes_as_well_as_entries():
+    """Entries of whole trajectories are large: the oldest go once the bytes pass the bound,
+    the newest always stays, and the byte count follows what is held."""
+    import torch
+
+    cache = InversionCache(size=10, max_mb=1.0)  # 1 MiB: two 0.4 MiB entries, not three
+    for k in range(5):
+        cache.put(f"k{k}", torch.zeros(100, 1024))  # 400 KiB of float32
+        assert cache.bytes == sum(t.numel() * 4 for t in cache._store.values())
+    assert list(cache._store) == ["k3", "k4"] and cache.bytes == 2 * 409600
+    cache.put("k4", torch.zeros(10, 10))  # replacing an entry counts only the new one
+    assert cache.bytes == 409600 + 400
+    huge = InversionCache(max_mb=0.1)
+    huge.put("big", torch.zeros(1000, 1000))  # larger than the bound on its own: kept alone
+    assert len(huge) == 1
+    assert len(InversionCache(size=2, max_mb=100.0)._store) == 0
+    small = InversionCache(size=2, max_mb=100.0)
+    for k in range(4):
+        small.put(f"k{k}", torch.zeros(2))
+    assert list(small._store) == ["k2", "k3"]
+
+
 def test_evaluation_in_batches_gives_the_one_at_a_time_metrics(tiny_model):
     cache = tiny_model.open_cache(required=True)
     pairs = [
