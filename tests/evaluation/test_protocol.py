@@ -142,6 +142,36 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert bad.returncode == 2 and "unknown setting 'blend'" in bad.stderr
 
 
+def test_a_second_evaluation_into_a_busy_folder_stops_at_once(tiny_run, tmp_path):
+    """``evaluate`` holds its out_dir's lock as ``blend`` does: a second one into a folder
+    another evaluation is writing is refused in one line, exit 2, nothing written."""
+    from nmb_lightning.utils.fs import folder_lock
+
+    busy = tmp_path / "busy"
+    with folder_lock(busy):
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "nmb_lightning.evaluate",
+                f"ckpt_path={tiny_run['ckpt']}",
+                "steps=2",
+                "settings=[in_skel]",
+                "methods=[nla_euler]",
+                "pairs.limit=1",
+                f"hydra.run.dir={busy}",
+            ],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+    assert res.returncode == 2, res.stderr[-1500:]
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "another process is writing this folder" in lines[0], res.stderr
+    assert not (busy / "metrics.json").exists()
+
+
 def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
     out = tmp_path / "eval"
     res = subprocess.run(
