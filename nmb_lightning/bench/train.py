@@ -173,27 +173,36 @@ def _quickstart(cache_dir: str, repeats: int, out) -> None:
         batches.append(b)
         if len(batches) == 4:
             break
-    module = NMBLitModule(
-        build_model(dm.embedding_dim, **QUICKSTART),
-        optimizer=lambda params: torch.optim.AdamW(params, lr=5e-4),
-    )
-    opt = module.configure_optimizers()
-    module.train()
 
-    def step(b) -> None:
-        loss = module._loss(b)["loss"]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+    def make_step(**net):
+        torch.manual_seed(0)
+        module = NMBLitModule(
+            build_model(dm.embedding_dim, **QUICKSTART, **net),
+            optimizer=lambda params: torch.optim.AdamW(params, lr=5e-4),
+        )
+        opt = module.configure_optimizers()
+        module.train()
 
-    for b in batches[:2]:  # warm-up
-        step(b)
-    times = []
-    for _ in range(repeats):  # the same four batches each pass: passes are comparable
-        t0 = time.perf_counter()
-        for b in batches:
+        def step(b) -> None:
+            loss = module._loss(b)["loss"]
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+        return step
+
+    # the recipe's step and experiment=zoo_fast's (no dropout), interleaved pass by pass
+    steps = {"default": make_step(), "dropout0": make_step(dropout=0.0)}
+    for step in steps.values():
+        for b in batches[:2]:  # warm-up
             step(b)
-        times.append((time.perf_counter() - t0) / len(batches))
+    times: dict[str, list[float]] = {k: [] for k in steps}
+    for _ in range(repeats):  # the same four batches each pass: passes are comparable
+        for k, step in steps.items():
+            t0 = time.perf_counter()
+            for b in batches:
+                step(b)
+            times[k].append((time.perf_counter() - t0) / len(batches))
     joints = [int(b.motion.shape[2]) for b in batches]
     out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints))
 
@@ -212,10 +221,17 @@ def bench_quickstart(repeats: int) -> list[Result]:
     r = time_result(
         "quickstart",
         "train_step",
-        times,
+        times["default"],
         note=(
             f"d=64 L=2 ffn=256, batch 8 x 40 frames, batches of {joints} joints; peak RSS "
             f"{mem:.2f} GB; target <= 0.5 s"
         ),
     )
-    return [r]
+    r0 = time_result(
+        "quickstart",
+        "train_step_dropout0",
+        times["dropout0"],
+        note="the same step without dropout (experiment=zoo_fast), timed pass by pass beside it",
+    )
+    r0.ratio, r0.compared_to = r.median / r0.median, "train_step"
+    return [r, r0]
