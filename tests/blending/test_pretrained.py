@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import numpy as np
@@ -57,10 +58,10 @@ def test_the_shipped_zoo_model_blends_zoo_bvh_files_without_training(tiny_run, t
     not (pretrained.HERE / "zoo.pt").is_file(), reason="the shipped zoo model is not built yet"
 )
 def test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache(tmp_path):
-    """A new user's first two ``blend ckpt_path=pretrained:zoo`` commands at once, on an empty
-    data folder: one generates and preprocesses the zoo under the folder's lock, the other
-    waits for it; both blends come out the same (seeded) and the cache passes its digests.
-    ``evaluate`` reaches the zoo cache through the same ``LoadedModel.open_cache``."""
+    """A new user's first two ``blend ckpt_path=pretrained:zoo`` commands and an ``evaluate``
+    at once, on an empty data folder: one generates and preprocesses the zoo under the
+    folder's lock, the others wait for it; both blends come out the same (seeded), the
+    evaluation writes its record, and the cache passes its digests."""
     import os
     import subprocess
     import sys
@@ -91,10 +92,30 @@ def test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache(tmp_path):
         )
         for name in ("a", "b")
     ]
+    evaluate = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.evaluate",
+        "ckpt_path=pretrained:zoo",
+        "settings=[in_skel]",
+        "methods=[nla_euler]",
+        "pairs.limit=1",
+        "steps=2",
+        "probes=false",
+        "groundtruth=false",
+        f"out_dir={tmp_path / 'c'}",
+        f"hydra.run.dir={tmp_path / 'c'}",
+    ]
+    procs.append(
+        subprocess.Popen(
+            evaluate, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+    )
     for p in procs:
         _, err = p.communicate(timeout=900)
         assert p.returncode == 0, err[-2000:]
     a, b = ((tmp_path / n / "blend.bvh").read_bytes() for n in ("a", "b"))
     assert a == b and len(a) > 1000
+    assert json.loads((tmp_path / "c" / "metrics.json").read_text())["results"][0]["pairs"] == 1
     cache = open_cache(tmp_path / "data" / "cache" / "zoo", verify="digest")
     assert len(cache.characters) == 14
