@@ -3,19 +3,20 @@ a Hydra job's done/failed record."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import platform
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from omegaconf import OmegaConf
 
 from ..utils.config import CONFIG_DIR
-from ..utils.fs import DiskFullError, atomic_write_text, no_space
+from ..utils.fs import DiskFullError, atomic_write_text, file_lock, no_space
 from ..utils.runs import code_version
 
 # Our Hydra plugins (sweeps search path, Optuna sweeper) are a portion of the hydra_plugins
@@ -141,26 +142,46 @@ def run_cli_job(
         if code:
             sys.exit(code)
         return result
-    done = job_dir / "done.json"
-    if done.exists() and not rerun_done:
-        print(f"{job_dir}: already done (rerun_done=true to run it again)")
-        return json.loads(done.read_text())
-    started, code = time.time(), code_version()  # the code the job starts on, not ends on
-    try:
-        run_user_task(body, debug=True)
-    except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
-        text = str(exc).strip()
-        msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+    with _job_lock(job_dir):  # an earlier sweep's worker may still be running this job
+        done = job_dir / "done.json"
+        if done.exists() and not rerun_done:
+            print(f"{job_dir}: already done (rerun_done=true to run it again)")
+            return json.loads(done.read_text())
+        started, code = time.time(), code_version()  # the code the job starts on, not ends on
+        try:
+            run_user_task(body, debug=True)
+        except Exception as exc:  # noqa: BLE001 - any failure of this job is its own
+            text = str(exc).strip()
+            msg = f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+            if is_writer():
+                write_job_record(job_dir, started, "failed", code)
+                atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
+            print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
+            return None
         if is_writer():
-            write_job_record(job_dir, started, "failed", code)
-            atomic_write_text(job_dir / "failed.json", json.dumps({"error": msg}) + "\n")
-        print(f"error: job {job_dir.name} failed: {msg}", file=sys.stderr)
-        return None
-    if is_writer():
-        (job_dir / "failed.json").unlink(missing_ok=True)
-        write_job_record(job_dir, started, "done", code)
-        atomic_write_text(done, json.dumps(result, indent=1) + "\n")
-    return result
+            (job_dir / "failed.json").unlink(missing_ok=True)
+            write_job_record(job_dir, started, "done", code)
+            atomic_write_text(done, json.dumps(result, indent=1) + "\n")
+        return result
+
+
+@contextlib.contextmanager
+def _job_lock(job_dir: Path) -> Iterator[None]:
+    """Hold ``job_dir/.job.lock`` while the job runs. A driver SIGKILLed alone leaves its
+    joblib workers running their jobs; the same command again then waits for each such job
+    (and finds it done) instead of training it a second time into the same folder. DDP ranks
+    > 0 run inside rank 0's job and take no lock."""
+    if int(os.environ.get("LOCAL_RANK", "0")) or int(os.environ.get("RANK", "0")):
+        yield
+        return
+    path = job_dir / ".job.lock"
+    with contextlib.ExitStack() as held:
+        try:
+            held.enter_context(file_lock(path, wait=False))
+        except BlockingIOError:
+            print(f"{job_dir}: another process is still running this job; waiting", flush=True)
+            held.enter_context(file_lock(path))
+        yield
 
 
 def write_job_record(job_dir: Path, started: float, state: str, code: str) -> None:

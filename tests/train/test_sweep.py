@@ -167,3 +167,39 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
     for job in (sweep / "0", sweep / "1"):
         assert torch.load(job / "checkpoints/last.ckpt", weights_only=True)["global_step"] == 20
         assert json.loads((job / "job.json").read_text())["state"] == "done"
+
+
+def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tmp_path):
+    """A driver SIGKILLed alone leaves its joblib workers running their jobs (measured: they
+    finish them). The same command again must not train such a job a second time into the
+    same folder: it waits for the job's lock, then finds it done. Here the test process plays
+    the orphaned worker of job 0: it holds the job's lock, then finishes it and lets go."""
+    from nmb_lightning.utils.fs import file_lock
+
+    sweep = tmp_path / "sweep"
+    args = [
+        sys.executable,
+        "-m",
+        "nmb_lightning.train",
+        "-m",
+        *tiny_sweep(sweep, tmp_path, steps=2),
+        "threads=1",
+        "seed=1,2",
+    ]
+    env = {**os.environ, "WANDB_MODE": "offline"}
+    with file_lock(sweep / "0" / ".job.lock"):
+        proc = subprocess.Popen(
+            args, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        seen = []
+        for line in proc.stdout:  # until job 0 says it waits
+            seen.append(line)
+            if "still running this job" in line:
+                break
+        assert any(f"{sweep / '0'}: another process is still running" in ln for ln in seen)
+        (sweep / "0" / "done.json").write_text(json.dumps({"val/loss": 1.0}) + "\n")
+    out, err = proc.communicate(timeout=900)
+    assert proc.returncode == 0, err[-3000:]
+    assert f"{sweep / '0'}: already done" in out
+    assert not (sweep / "0" / "checkpoints").exists()  # job 0 was not trained again
+    assert json.loads((sweep / "1" / "job.json").read_text())["state"] == "done"
