@@ -145,7 +145,7 @@ def measure(root: Path, n_clips: int, threads: int = 2) -> dict[str, float]:
         root,
     )
     return {
-        "clips": summary_clips(summary),
+        "clips": sum(r.clips for r in summary.results),
         "characters": len([r for r in summary.results if r.status == "done"]),
         "frames": summary.frames,
         "preprocess_s": prep_s,
@@ -157,10 +157,6 @@ def measure(root: Path, n_clips: int, threads: int = 2) -> dict[str, float]:
         "evaluate_s": eval_s,
         "evaluate_peak_rss_mb": eval_mb,
     }
-
-
-def summary_clips(summary) -> int:
-    return sum(r.clips for r in summary.results)
 
 
 @register("scale")

@@ -134,17 +134,13 @@ class InversionCache:
     def put(self, key: str, noise: torch.Tensor) -> None:
         self.misses += 1
         if key in self._store:
-            self.bytes -= _nbytes(self._store.pop(key))
+            self.bytes -= self._store.pop(key).nbytes
         self._store[key] = noise.clone()  # not a view of the whole batch's noise
-        self.bytes += _nbytes(self._store[key])
+        self.bytes += self._store[key].nbytes
         while len(self._store) > 1 and (
             len(self._store) > self.size or self.bytes > self.max_bytes
         ):
-            self.bytes -= _nbytes(self._store.popitem(last=False)[1])
-
-
-def _nbytes(t: torch.Tensor) -> int:
-    return t.numel() * t.element_size()
+            self.bytes -= self._store.popitem(last=False)[1].nbytes
 
 
 class BlendEngine:

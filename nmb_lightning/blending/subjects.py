@@ -206,12 +206,7 @@ def _subject_from_bvh(
         raise SubjectError(f"{path}: is a directory, not a BVH file")
     if not path.is_file():
         raise SubjectError(f"{path}: no such BVH file")
-    from ..data.preprocess import (
-        DATASET_FACE_TABLE,
-        dataset_groups,
-        dataset_tables,
-        prepare_character,
-    )
+    from ..data.preprocess import dataset_face_tables, dataset_groups, prepare_character
     from ..motion import choose_rest_file, read_clip
 
     path = path.resolve()
@@ -230,7 +225,7 @@ def _subject_from_bvh(
         files,
         folder,
         group=dataset_groups(folder).get(name, "unknown"),
-        face_tables=tuple(str(t) for t in dataset_tables(folder, DATASET_FACE_TABLE)),
+        face_tables=dataset_face_tables(folder),
         face_joints=face_joints,
         read=read,
     )
@@ -241,16 +236,7 @@ def _subject_from_bvh(
         raise SubjectError(f"{path}: cannot be prepared ({prep.empty_reason or 'no usable clip'})")
     rec = prep.record
     names = embed_names(rec.clean_names, embedder, names_dir / f"names-{embedder}.npz")
-    data = conditions(rec, names, trained)
-    motion = prep.motions[path]
-    if motion.n_frames < 3:
-        raise SubjectError(f"{path}: {motion.n_frames} frame(s); a clip needs at least 3")
-    try:
-        feats = prep.character.features(motion)
-    except ValueError as exc:
-        raise SubjectError(f"{path}: {exc}") from None
-    extra = {"character": prep.character, "motion": motion}
-    return Subject(data, feats, path.stem, motion.frame_time, str(path), extra)
+    return _whole_clip(conditions(rec, names, trained), prep.character, prep.motions[path], path)
 
 
 def subject_from_raw(
@@ -259,7 +245,6 @@ def subject_from_raw(
     raw_dir: Path,
     *,
     face_joints: list[str] | None = None,
-    face_tables: tuple[str, ...] = (),
 ) -> Subject:
     """A whole raw BVH clip (no 200-frame slicing) of a cached character, canonicalised
     against the character's rest clip found under ``raw_dir``, with the face joints the
@@ -270,24 +255,20 @@ def subject_from_raw(
     rest = read_clip(Path(raw_dir) / rec.rest_source)
     if not face_joints and rec.face_joints:
         face_joints = [rec.joint_names[i] for i in rec.face_joints]
-    character = Character.from_rest_clip(
-        rest, data.name, face_joints, face_tables=face_tables, group=rec.group
-    )
-    motion = read_clip(path)
+    character = Character.from_rest_clip(rest, data.name, face_joints, group=rec.group)
+    return _whole_clip(data, character, read_clip(path), path)
+
+
+def _whole_clip(data: CharacterConditions, character, motion, path: Path) -> Subject:
+    """A read clip's features on its character, as a subject (errors name the file)."""
     if motion.n_frames < 3:
         raise SubjectError(f"{path}: {motion.n_frames} frame(s); a clip needs at least 3")
     try:
         feats = character.features(motion)
     except ValueError as exc:
         raise SubjectError(f"{path}: {exc}") from None
-    return Subject(
-        data,
-        feats,
-        Path(path).stem,
-        motion.frame_time,
-        str(path),
-        {"character": character, "motion": motion},
-    )
+    extra = {"character": character, "motion": motion}
+    return Subject(data, feats, Path(path).stem, motion.frame_time, str(path), extra)
 
 
 def crop(subject: Subject, frames: list[int] | tuple[int, int] | None) -> Subject:

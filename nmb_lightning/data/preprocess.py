@@ -48,10 +48,9 @@ from .cache import (
     file_index,
     read_character,
     save_npy,
-    save_npz,
     write_character,
 )
-from .names import clean_joint_name, make_embedder
+from .names import clean_joint_name, make_embedder, read_name_store, write_name_store
 from .stats import pooled_stats
 
 SUBSETS = (
@@ -184,6 +183,11 @@ def dataset_tables(raw_dir: Path, name: str) -> list[Path]:
     it, so a file of a generated zoo finds the zoo's face joints and groups."""
     dirs = [raw_dir, raw_dir.parent] if any(raw_dir.glob("*.bvh")) else [raw_dir]
     return [d / name for d in dirs if (d / name).is_file()]
+
+
+def dataset_face_tables(raw_dir: Path) -> tuple[str, ...]:
+    """The dataset's face-joint tables for ``raw_dir`` (:func:`dataset_tables`), as paths."""
+    return tuple(str(t) for t in dataset_tables(raw_dir, DATASET_FACE_TABLE))
 
 
 def dataset_groups(raw_dir: Path) -> dict[str, str]:
@@ -451,7 +455,7 @@ def preprocess(
     emb = make_embedder(embedder)
     settings = settings_for(embedder, emb.dim)
     old_manifest = _check_out_dir(out_dir, settings, overwrite)
-    tables = tuple(str(p) for p in dataset_tables(raw_dir, DATASET_FACE_TABLE))
+    tables = dataset_face_tables(raw_dir)
     jobs = [
         _Job(
             n,
@@ -575,27 +579,12 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
 def _update_name_embeddings(out_dir: Path, characters: list[str], emb) -> bool:
     """Embed every cleaned name not yet in ``names.npz``; True when the file changed."""
     wanted = sorted({n for c in characters for n in read_character(out_dir, c).clean_names})
-    have: dict[str, np.ndarray] = {}
     path = out_dir / NAMES_FILE
-    if path.exists():
-        try:
-            with np.load(path) as z:
-                if str(z["embedder"]) == emb.name:
-                    have = dict(zip((str(k) for k in z["names"]), z["vectors"], strict=True))
-        except (OSError, KeyError, ValueError):
-            have = {}
+    have = read_name_store(path, emb)
     missing = [n for n in wanted if n not in have]
     if not missing and path.exists() and set(have) == set(wanted):
         return False
     if missing:
         have.update(zip(missing, emb.embed(missing), strict=True))
-    keys = sorted(set(wanted))
-    save_npz(
-        path,
-        names=np.array(keys),
-        vectors=np.stack([have[k] for k in keys]).astype(np.float32)
-        if keys
-        else np.zeros((0, emb.dim), np.float32),
-        embedder=np.array(emb.name),
-    )
+    write_name_store(path, {k: have[k] for k in wanted}, emb)
     return True

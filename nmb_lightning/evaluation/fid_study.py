@@ -29,7 +29,7 @@ from ..metrics import functional as F
 from ..motion import read_clip
 from .protocol import Evaluator
 
-METHODS = ("ours_ddim", "nla_euler", "gt")
+REFERENCES = ("nla_euler", "gt")  # scored beside the evaluated method
 REAL = ("target_opening", "reference_sample", "real_transition")
 
 
@@ -52,24 +52,38 @@ def _scored(
     return {name: fid_terms(g, ref) for name, g in gen.items()}
 
 
-def study_pairs(ev: Evaluator, pairs: list[tuple[str, str]], method: str = "ours_ddim") -> list:
+Codes = dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]]  # (method, ref, tgt) ->
+
+
+def _candidates(
+    ev: Evaluator, ref, tgt, seed: int, method: str, made: Codes | None = None
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The methods' transition codes of one pair and its reference set: taken from ``made``
+    (what the evaluation already scored, so nothing is generated twice), else run here."""
+    gen, refs = {}, None
+    for m in (method, *REFERENCES):
+        key = (m, ref.source, tgt.source)
+        if made is not None and key in made:
+            gen[m], refs = made[key]
+        else:
+            rec = ev.run("in_skel", m, ref, tgt, seed=seed)
+            gen[m], refs = rec["gen_codes"], rec["ref_codes"]
+    return gen, refs
+
+
+def study_pairs(
+    ev: Evaluator,
+    pairs: list[tuple[str, str]],
+    method: str = "ours_ddim",
+    made: Codes | None = None,
+) -> list:
     """Per in-skeleton pair: every candidate's FID and mean term against the pair's own
     reference set (the evaluation's, in its FID encoder)."""
     rows = []
     for k, (r, t) in enumerate(pairs):
-        ref, tgt = ev.subject(r), ev.subject(t)
-        recs = {
-            m: ev.run("in_skel", m, ref, tgt, seed=ev.cfg.seed + k) for m in (method, *METHODS[1:])
-        }
-        refs = recs["gt"]["ref_codes"]
-        gen = {m: rec["gen_codes"] for m, rec in recs.items()}
-        rows.append(
-            {
-                "ref": r,
-                "tgt": t,
-                "scores": _scored(gen, refs, np.random.default_rng(ev.cfg.seed + k)),
-            }
-        )
+        seed = ev.cfg.seed + k
+        gen, refs = _candidates(ev, ev.subject(r), ev.subject(t), seed, method, made)
+        rows.append({"ref": r, "tgt": t, "scores": _scored(gen, refs, np.random.default_rng(seed))})
     return rows
 
 
@@ -89,28 +103,31 @@ def study_ground_truth(ev: Evaluator, method: str = "ours_ddim") -> list:
         data = character_data(ev.cache, entry["character"])
         ref = subject_from_raw(raw / entry["ref_clip"], data, raw)
         tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw)
-        recs = {
-            m: ev.run("in_skel", m, ref, tgt, seed=ev.cfg.seed + k) for m in (method, *METHODS[1:])
-        }
-        s, e = recs["gt"]["transition"]
+        gen, refs = _candidates(ev, ref, tgt, ev.cfg.seed + k, method)
+        width = len(gen["gt"])  # the transition's frames
         o = entry["zones"]["overlap_s"]  # the truth's own transition (its frames, not ref's)
         _, truth = ref.extra["character"].process(read_clip(raw / entry["gt"]))
-        gen = {m: rec["gen_codes"] for m, rec in recs.items()}
-        gen["real_transition"] = ev.codes(ref, truth.astype(np.float64))[o : o + e - s]
+        gen["real_transition"] = ev.codes(ref, truth.astype(np.float64))[o : o + width]
         rows.append(
             {
                 "ref": entry["ref_clip"],
                 "tgt": entry["tgt_clip"],
                 "gt": entry["gt"],
-                "scores": _scored(gen, recs["gt"]["ref_codes"], np.random.default_rng(k)),
+                "scores": _scored(gen, refs, np.random.default_rng(k)),
             }
         )
     return rows
 
 
-def fid_study(ev: Evaluator, pairs: list[tuple[str, str]], method: str = "ours_ddim") -> dict:
-    """The record: per-row scores and, per block, each candidate's means over its rows."""
-    blocks = {"pairs": study_pairs(ev, pairs, method)}
+def fid_study(
+    ev: Evaluator,
+    pairs: list[tuple[str, str]],
+    method: str = "ours_ddim",
+    made: Codes | None = None,
+) -> dict:
+    """The record: per-row scores and, per block, each candidate's means over its rows;
+    ``made``: the codes the evaluation kept (``evaluate_pairs(codes=)``)."""
+    blocks = {"pairs": study_pairs(ev, pairs, method, made)}
     zoo = study_ground_truth(ev, method)
     if zoo:
         blocks["zoo_ground_truth"] = zoo

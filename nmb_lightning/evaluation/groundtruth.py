@@ -78,7 +78,6 @@ def evaluate(
         )
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
-    tables = (str(raw / "face_joints.tsv"),)
     engine = (
         make_engine(model, device, spacing, invert_from, keep_input) if method == "ours" else None
     )
@@ -90,15 +89,10 @@ def evaluate(
         t0 = time.perf_counter()
         if entry["kind"] == "retarget":
             src = subject_from_raw(
-                raw / entry["src_clip"],
-                character_data(cache, entry["src_character"]),
-                raw,
-                face_tables=tables,
+                raw / entry["src_clip"], character_data(cache, entry["src_character"]), raw
             )
             ref_data = character_data(cache, entry["tgt_character"])
-            ref = subject_from_raw(
-                raw / ref_data.record.rest_source, ref_data, raw, face_tables=tables
-            )
+            ref = subject_from_raw(raw / ref_data.record.rest_source, ref_data, raw)
             if engine is None:
                 try:
                     feats = (m2m or M2MSetup()).run(
@@ -111,8 +105,8 @@ def evaluate(
                 feats = engine.blend(ref, src, mode="retarget", steps=steps, seed=seed).features[0]
         else:
             data = character_data(cache, entry["character"])
-            ref = subject_from_raw(raw / entry["ref_clip"], data, raw, face_tables=tables)
-            tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw, face_tables=tables)
+            ref = subject_from_raw(raw / entry["ref_clip"], data, raw)
+            tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw)
             res = engine.blend(ref, tgt, overlap=entry["overlap"], steps=steps, seed=seed)
             feats = res.features[0]
         character = ref.extra["character"]  # results are on the reference's skeleton

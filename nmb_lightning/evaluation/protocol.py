@@ -282,9 +282,16 @@ class Evaluator:
 
 
 def evaluate_pairs(
-    ev: Evaluator, setting: str, method: str, pairs: list[tuple[str, str]], progress=None
+    ev: Evaluator,
+    setting: str,
+    method: str,
+    pairs: list[tuple[str, str]],
+    progress=None,
+    codes: dict | None = None,
 ) -> dict:
-    """Every pair through one method; the paper's aggregation plus per-character means."""
+    """Every pair through one method; the paper's aggregation plus per-character means.
+    ``codes``: filled with each pair's (generated, reference) FID codes by (method, ref, tgt),
+    for analyses that read them again (the FID study)."""
     for r, t in pairs:
         for spec in (r, t):
             ev._sources[spec.split("/")[0]].append(spec.split("/", 1)[1])
@@ -316,6 +323,8 @@ def evaluate_pairs(
             skipped.append({"ref": r, "tgt": t, "why": str(exc)})
             continue
         seconds.append(rec["seconds"])
+        if codes is not None:
+            codes[method, rec["ref"], rec["tgt"]] = (rec["gen_codes"], rec["ref_codes"])
         ch = ev.character(rec["character"])
         metrics["fid"].update(rec["gen_codes"], rec["ref_codes"])
         if "fid_own" in metrics:

@@ -130,18 +130,21 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             flush=True,
         )
 
+    studied = bool(cfg.get("fid_study")) and "in_skel" in cfg.settings  # why FID ranks so
+    made: dict = {}  # the in-skeleton codes, which the FID study reads again
     for setting in cfg.settings:
         pairs = lists["in_skel" if setting == "in_skel" else "x_skel"]
         methods = [m for m in METHODS[setting] if cfg.methods is None or m in cfg.methods]
         if anytop is None:
             methods = [m for m in methods if m != "anytop"]
+        keep = made if studied and setting == "in_skel" else None
         for method in methods:
-            results.append(evaluate_pairs(ev, setting, method, pairs, progress))
+            results.append(evaluate_pairs(ev, setting, method, pairs, progress, keep))
     study = None
-    if cfg.get("fid_study") and "in_skel" in cfg.settings:  # why FID ranks as it does
+    if studied:
         from .fid_study import fid_study
 
-        study = fid_study(ev, lists["in_skel"])
+        study = fid_study(ev, lists["in_skel"], made=made)
     strips = [r.pop("_strip") for r in results if "_strip" in r]
     if strips:  # the first NMB output's frames: what reports draw, without the model
         save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))

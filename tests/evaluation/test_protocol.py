@@ -16,6 +16,17 @@ from nmb_lightning.evaluation.protocol import EvalConfig, Evaluator
 from ..conftest import REPO
 
 
+def evaluate_cli(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
+    """``python -m nmb_lightning.evaluate <args>`` from the repository, output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "nmb_lightning.evaluate", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 def test_categories_from_file_names():
     assert category("__Walk") == "walk" and category("Dragon_Fly_Loop") == "walk"
     assert category("Raptor_Bite2") == "attack" and category("Horse_Gallop") == "run"
@@ -61,22 +72,13 @@ def test_crossfade_keeps_the_pure_zones(tiny_model):
 
 def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     out = tmp_path / "eval"
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluate",
-            f"ckpt_path={tiny_run['ckpt']}",
-            "steps=2",
-            "repetitions=2",
-            "pairs.n_per_skel=1",
-            "pairs.limit=2",
-            f"hydra.run.dir={out}",
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=900,
+    res = evaluate_cli(
+        f"ckpt_path={tiny_run['ckpt']}",
+        "steps=2",
+        "repetitions=2",
+        "pairs.n_per_skel=1",
+        "pairs.limit=2",
+        f"hydra.run.dir={out}",
     )
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "metrics.json").read_text())
@@ -125,18 +127,10 @@ def test_evaluate_cli_writes_the_tables(tiny_run, tmp_path):
     assert set(summary) and {f"eval/groundtruth/{k}/rr" for k in summary} <= set(flat)
     for kind in summary:
         assert flat[f"eval/groundtruth/{kind}/rr"] == summary[kind]["hybrid"]["rr"] > 0
-    bad = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluate",
-            f"ckpt_path={tiny_run['ckpt']}",
-            "settings=[blend]",
-            f"hydra.run.dir={tmp_path / 'bad'}",
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
+    bad = evaluate_cli(
+        f"ckpt_path={tiny_run['ckpt']}",
+        "settings=[blend]",
+        f"hydra.run.dir={tmp_path / 'bad'}",
         timeout=300,
     )
     assert bad.returncode == 2 and "unknown setting 'blend'" in bad.stderr
@@ -149,22 +143,13 @@ def test_a_second_evaluation_into_a_busy_folder_stops_at_once(tiny_run, tmp_path
 
     busy = tmp_path / "busy"
     with folder_lock(busy):
-        res = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "nmb_lightning.evaluate",
-                f"ckpt_path={tiny_run['ckpt']}",
-                "steps=2",
-                "settings=[in_skel]",
-                "methods=[nla_euler]",
-                "pairs.limit=1",
-                f"hydra.run.dir={busy}",
-            ],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=900,
+        res = evaluate_cli(
+            f"ckpt_path={tiny_run['ckpt']}",
+            "steps=2",
+            "settings=[in_skel]",
+            "methods=[nla_euler]",
+            "pairs.limit=1",
+            f"hydra.run.dir={busy}",
         )
     assert res.returncode == 2, res.stderr[-1500:]
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
@@ -174,26 +159,17 @@ def test_a_second_evaluation_into_a_busy_folder_stops_at_once(tiny_run, tmp_path
 
 def test_anytop_baseline_and_probes(tiny_run, tiny_anytop, tmp_path):
     out = tmp_path / "eval"
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nmb_lightning.evaluate",
-            f"ckpt_path={tiny_run['ckpt']}",
-            f"anytop_ckpt={tiny_anytop}",
-            "settings=[in_skel]",
-            "methods=[ours_ddim,anytop]",
-            "steps=2",
-            "metric_source=features",
-            "pairs.n_per_skel=1",
-            "pairs.limit=2",
-            "groundtruth=false",
-            f"hydra.run.dir={out}",
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=900,
+    res = evaluate_cli(
+        f"ckpt_path={tiny_run['ckpt']}",
+        f"anytop_ckpt={tiny_anytop}",
+        "settings=[in_skel]",
+        "methods=[ours_ddim,anytop]",
+        "steps=2",
+        "metric_source=features",
+        "pairs.n_per_skel=1",
+        "pairs.limit=2",
+        "groundtruth=false",
+        f"hydra.run.dir={out}",
     )
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "metrics.json").read_text())

@@ -16,6 +16,11 @@ import torch
 from ..conftest import REPO
 
 
+def sweep_command(*overrides: str) -> list[str]:
+    """``python -m nmb_lightning.train -m <overrides>``."""
+    return [sys.executable, "-m", "nmb_lightning.train", "-m", *overrides]
+
+
 def tiny_sweep(sweep, tmp_path, steps: int) -> list[str]:
     """A multirun of the tiny network on the zoo: ``steps`` steps, validated at the end."""
     return [
@@ -36,17 +41,13 @@ def tiny_sweep(sweep, tmp_path, steps: int) -> list[str]:
 
 def test_multirun_with_a_failing_job_and_rerun(tmp_path):
     sweep = tmp_path / "sweep"
-    args = [
-        sys.executable,
-        "-m",
-        "nmb_lightning.train",
-        "-m",
+    args = sweep_command(
         *tiny_sweep(sweep, tmp_path, steps=4),
         "callbacks.model_checkpoint.every_n_train_steps=4",
         "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:false,"
         "groundtruth:false,pairs:{n_per_skel:1,limit:1}}",
         "model.net.heads=4,3",
-    ]  # 32 channels do not split into 3 heads: job 1 fails
+    )  # 32 channels do not split into 3 heads: job 1 fails
     env = {**os.environ, "WANDB_MODE": "offline"}
     first = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]
@@ -130,18 +131,14 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
     workers (the whole process group, as a lost terminal or a pre-empted node does) once a
     job has saved a checkpoint; the same command again finishes every job exactly once."""
     sweep = tmp_path / "sweep"
-    args = [
-        sys.executable,
-        "-m",
-        "nmb_lightning.train",
-        "-m",
+    args = sweep_command(
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
         *tiny_sweep(sweep, tmp_path, steps=20),
         "threads=1",
         "callbacks.model_checkpoint.every_n_train_steps=2",
         "seed=1,2",
-    ]
+    )
     env = {**os.environ, "WANDB_MODE": "offline"}
     proc = subprocess.Popen(
         args,
@@ -177,15 +174,11 @@ def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tmp_path)
     from nmb_lightning.utils.fs import file_lock
 
     sweep = tmp_path / "sweep"
-    args = [
-        sys.executable,
-        "-m",
-        "nmb_lightning.train",
-        "-m",
+    args = sweep_command(
         *tiny_sweep(sweep, tmp_path, steps=2),
         "threads=1",
         "seed=1,2",
-    ]
+    )
     env = {**os.environ, "WANDB_MODE": "offline"}
     with file_lock(sweep / "0" / ".job.lock"):
         proc = subprocess.Popen(
