@@ -28,6 +28,10 @@ keep_input: true         # inpaint: the pure zones are the input's own frames at
                          # reports/pretrained/README.md for what each measures)
 feather: 0               # with keep_input: the inputs also guide the transition's first and last
                          # N frames (weight falling from each seam) at every step but the last
+from_crossfade: 0.3      # with keep_input, in-skeleton: the transition starts from the inputs'
+                         # crossfade at the noise level of the last share f of the steps, and
+                         # only those run (SDEdit on the crossfade); 0: generated from noise,
+                         # the released code (see reports/pretrained/README.md)
 noise_scale: 0.15        # std of a blend's fresh starting noise where none is inverted (a cross
                          # blend's target side): 1 = the paper's N(0, I); 0.15 measured smoother
                          # cross blends (reports/pretrained/README.md); retargeting: unchanged

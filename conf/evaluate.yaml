@@ -26,6 +26,10 @@ keep_input: false        # inpaint: the pure zones are the input's own frames at
                          # paper's protocol; blend's default is true: pass it to measure that)
 feather: 0               # with keep_input: the inputs also guide the transition's first and last
                          # N frames (weight falling from each seam) at every step but the last
+from_crossfade: 0.0      # with keep_input, in-skeleton: the transition starts from the inputs'
+                         # crossfade at the noise level of the last share f of the steps, and
+                         # only those run (SDEdit on the crossfade); 0: generated from noise,
+                         # the released code; blend: 0.3
 noise_scale: 1.0         # std of a blend's fresh starting noise where none is inverted (a cross
                          # blend's target side): 1 = the paper's N(0, I) and protocol; blend: 0.15
 spacing: ddim            # respacing of fewer steps: ddim (every k-th, the reference) | even

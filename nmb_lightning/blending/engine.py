@@ -160,6 +160,7 @@ class BlendEngine:
         keep_input: bool = False,
         feather: int = 0,
         noise_scale: float = 1.0,
+        from_crossfade: float = 0.0,
     ):
         """``invert_from`` = k ≥ 1 starts DDIM inversion at chain index k from √ᾱ_k·x0 (0:
         the released code, from the clean clip). ``keep_input``: the pure zones are not
@@ -173,7 +174,13 @@ class BlendEngine:
         standard deviation of a blend's fresh starting noise, where no inverted noise exists (a
         cross-skeleton blend's target side, ``inversion=False``); 1 is the paper's N(0, I),
         lower values sample at a lower temperature. Inverted noise and retargeting's DDPM chain
-        are never scaled."""
+        are never scaled. ``from_crossfade`` = f in (0, 1] (with ``keep_input``, in-skeleton
+        blends): the transition is not generated from noise but from the two inputs' crossfade
+        taken to the noise level of the last k = round(f·N) of the N steps (their features
+        LERPed, their inversion noises SLERPed, both with the blend's α), and only those k
+        steps run, with the mixed semantics (SDEdit on the crossfade, f its strength): the
+        model keeps the crossfade's smooth large-scale motion and re-makes its detail. 0: the
+        released generation from the SLERPed noise."""
         # An unconditioned (AnyTop) model blends by its noise alone (spec E.8): no codes.
         self.net = net.eval()
         self.semantic = net.encoder is not None
@@ -188,6 +195,15 @@ class BlendEngine:
         if not noise_scale >= 0:
             raise BlendError(f"noise_scale must be >= 0, got {noise_scale}")
         self.noise_scale = float(noise_scale)
+        if not 0.0 <= from_crossfade <= 1.0:
+            raise BlendError(
+                f"from_crossfade must be in [0, 1] (a share of the steps), got {from_crossfade}"
+            )
+        if from_crossfade and not keep_input:
+            raise BlendError(
+                "from_crossfade needs keep_input=true (it starts from the inputs' states)"
+            )
+        self.from_crossfade = float(from_crossfade)
         self.window, self.tpose_row = temporal_window, tpose_row
         self.max_joints = max_joints
         self.device = torch.device(device)
@@ -277,12 +293,15 @@ class BlendEngine:
         generator: torch.Generator | None = None,
         noise=None,
         project=None,
+        start: int | None = None,
     ) -> torch.Tensor:
         """``noise(x)``: a DDPM chain's per-step noise (default: ``generator``'s draws);
-        ``project(i, x)``: DDIM's state rewritten after step i (see ``ddim_sample_loop``)."""
-        model = self._denoiser(batch, z, "sampling", sched.num_steps)
+        ``project(i, x)``: DDIM's state rewritten after step i; ``start``: DDIM's first chain
+        index, ``x_T`` at its level (see ``ddim_sample_loop``)."""
+        first = sched.num_steps - 1 if start is None else start
+        model = self._denoiser(batch, z, "sampling", first + 1)
         if sampler == "ddim":
-            return ddim_sample_loop(model, x_T, sched, project=project)
+            return ddim_sample_loop(model, x_T, sched, project=project, start=start)
         return ddpm_sample_loop(model, x_T, sched, generator, noise)
 
     # --- the whole blend ---------------------------------------------------------------------
@@ -363,9 +382,21 @@ class BlendEngine:
         x_T = _stack_padded(starts, batch.motion.shape[1:])
         z = None if z_all is None else _stack_padded(codes, (x_T.shape[1] + 1, codes[0].shape[-1]))
         keep = self.keep_input and any(p.states for p in plans)
-        project = self._projector(plans, x_T) if keep else None
+        k = self.crossfade_steps(sched.num_steps)
+        project = self._projector(plans, x_T, sched, k) if keep else None
+        start = None
+        if keep and k and all(self._starts_from_crossfade(p) for p in plans):
+            # every row is known above step k: start there instead of computing discarded steps
+            x_T, start = project(k, x_T), k - 1
         x0 = self.sample(
-            batch, z, x_T, sched, plans[0].sampler, noise=self._chain_noise(plans), project=project
+            batch,
+            z,
+            x_T,
+            sched,
+            plans[0].sampler,
+            noise=self._chain_noise(plans),
+            project=project,
+            start=start,
         )
         timings["sampling"] = time.perf_counter() - t0
 
@@ -499,14 +530,29 @@ class BlendEngine:
         z[0] = z_pair[0, 0]
         return z[None]
 
-    def _projector(self, plans: list[_Plan], x_T: torch.Tensor):
+    def crossfade_steps(self, steps: int) -> int:
+        """How many of ``steps`` a transition from the crossfade runs (0: it is generated from
+        noise)."""
+        return max(1, round(self.from_crossfade * steps)) if self.from_crossfade else 0
+
+    def _starts_from_crossfade(self, p: _Plan) -> bool:
+        """Whether :attr:`from_crossfade` applies to this plan (an in-skeleton blend with both
+        inputs' states)."""
+        return (
+            bool(self.from_crossfade) and p.mode == "in_skel" and {"ref", "tgt"} <= p.states.keys()
+        )
+
+    def _projector(self, plans: list[_Plan], x_T: torch.Tensor, sched: NoiseSchedule, k: int = 0):
         """``project(i, x)`` for DDIM sampling that keeps the inputs' pure zones: after step
         i, those frames become the input's inversion state of level ᾱ_{i-1} (the clean input
         after the last step); the transition is left to the model, except with
-        :attr:`feather` (see the constructor). Rows follow ``x_T``'s."""
+        :attr:`feather` and :attr:`from_crossfade` (``k`` of the steps; see the constructor). Rows
+        follow ``x_T``'s."""
         n_states = max(len(st) for p in plans for st in p.states.values())
         known = torch.zeros((n_states, *x_T.shape), dtype=x_T.dtype)
         weight = torch.zeros(x_T.shape[:2], dtype=x_T.dtype)  # 1 on them, the feather's ramp
+        # rows from the crossfade: the transition too is known after the steps i >= k
+        above = torch.zeros(x_T.shape[:2], dtype=torch.bool)
         row = 0
         for p in plans:
             tl, reps = p.timeline, p.job.repetitions
@@ -525,13 +571,22 @@ class BlendEngine:
                 if w:
                     side = slice(hi, hi + w) if role == "ref" else slice(lo - w, lo)
                     weight[row : row + reps, side] = ramp if role == "ref" else ramp.flip(0)
+            if self._starts_from_crossfade(p) and e > s:
+                mix = _crossfade_states(
+                    p.states["ref"][:, s:e], p.states["tgt"][:, : e - s], p.alpha[s:e], sched
+                )
+                known[1:, row : row + reps, s:e, : mix.shape[2]] = mix[:-1, None].cpu()
+                above[row : row + reps, s:e] = True
             row += reps
         known = known.to(x_T.device)
         weight = weight.to(x_T.device)[..., None, None]
         hard = weight == 1.0  # the pure zones (the ramp stays below 1)
+        above = above.to(x_T.device)[..., None, None] | hard
         soft = bool(self.feather)
 
         def project(i: int, x: torch.Tensor) -> torch.Tensor:
+            if k and i >= k:
+                x = torch.where(above, known[i], x)
             if soft and i > 0:
                 return weight * known[i] + (1 - weight) * x
             return torch.where(hard, known[i], x)
@@ -556,6 +611,31 @@ class BlendEngine:
             v1 = (other if other is not None else x_T[r, s:e]).reshape(e - s, -1)
             x[r, s:e] = slerp(ref_inv[s:e].reshape(e - s, -1), v1, a).reshape(e - s, *x.shape[2:])
         return x
+
+
+def _crossfade_states(
+    ref: torch.Tensor, tgt: torch.Tensor, alpha: np.ndarray, sched: NoiseSchedule
+) -> torch.Tensor:
+    """The two inputs' crossfade at every level of their inversions (N+1, T, J, 13; the
+    transition's frames of each, entry 0 the clean clip as ``ddim_invert_loop`` keeps it):
+    entry 0 LERPs the features; entry l at level ᾱ_l is √ᾱ_l·LERP(x0) + √(1−ᾱ_l)·SLERP(ε_l),
+    ε_l each input's noise implied by its state (x_l = √ᾱ_l·x0 + √(1−ᾱ_l)·ε_l), so α = 0 gives
+    the reference's own state; the last, the final noises, are SLERPed."""
+    n, t = ref.shape[0] - 1, ref.shape[1]
+    a = torch.as_tensor(alpha, dtype=ref.dtype, device=ref.device)
+    x0 = ref[0] + a[:, None, None] * (tgt[0] - ref[0])
+    out = torch.empty_like(ref)
+    out[0] = x0
+    for lvl in range(1, n + 1):
+        if lvl == n:
+            er, et, c0, c1 = ref[lvl], tgt[lvl], 0.0, 1.0
+        else:
+            abar = float(sched.alphas_cumprod[lvl])
+            c0, c1 = float(np.sqrt(abar)), float(np.sqrt(1.0 - abar))
+            er, et = (ref[lvl] - c0 * ref[0]) / c1, (tgt[lvl] - c0 * tgt[0]) / c1
+        eps = slerp(er.reshape(t, -1), et.reshape(t, -1), a).reshape(er.shape)
+        out[lvl] = c0 * x0 + c1 * eps
+    return out
 
 
 def _stack_padded(parts: list[torch.Tensor], tail: tuple) -> torch.Tensor:

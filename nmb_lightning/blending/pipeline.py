@@ -50,6 +50,7 @@ ENGINE_OPTIONS = {
     "keep_input": bool,
     "feather": int,
     "noise_scale": float,
+    "from_crossfade": float,
 }
 
 
@@ -67,9 +68,10 @@ def make_engine(
     keep_input: bool = False,
     feather: int = 0,
     noise_scale: float = 1.0,
+    from_crossfade: float = 0.0,
 ) -> BlendEngine:
     """The engine of a loaded model; ``invert_from`` / ``keep_input`` / ``feather`` /
-    ``noise_scale``: see :class:`BlendEngine`."""
+    ``noise_scale`` / ``from_crossfade``: see :class:`BlendEngine`."""
     c = model.config
     return BlendEngine(
         model.net,
@@ -83,6 +85,7 @@ def make_engine(
         keep_input=keep_input,
         feather=feather,
         noise_scale=noise_scale,
+        from_crossfade=from_crossfade,
     )
 
 

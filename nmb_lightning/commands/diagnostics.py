@@ -27,6 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep-input", action="store_true", help="inpaint the pure zones")
     parser.add_argument("--feather", type=int, default=0, help="with --keep-input: frames")
     parser.add_argument(
+        "--from-crossfade",
+        type=float,
+        default=0.0,
+        help="with --keep-input: share of steps from the crossfade",
+    )
+    parser.add_argument(
         "--files",
         nargs="+",
         default=None,

@@ -90,11 +90,17 @@ def ddim_sample_loop(
     eta: float = 0.0,
     generator: torch.Generator | None = None,
     project: Project | None = None,
+    start: int | None = None,
 ) -> torch.Tensor:
     """``project(i, x)``, when given, rewrites the state after the step at chain index i
-    (e.g. known frames put back, as inpainting does); i = 0 is the final, clean output."""
+    (e.g. known frames put back, as inpainting does); i = 0 is the final, clean output.
+    ``start``: the first chain index (default the last; ``x_T`` is then a state of level
+    ᾱ_start, as SDEdit starts part-way)."""
+    first = sched.num_steps - 1 if start is None else start
+    if not 0 <= first < sched.num_steps:
+        raise ValueError(f"sampling start must be in [0, {sched.num_steps}), got {first}")
     x = x_T
-    for i in reversed(range(sched.num_steps)):
+    for i in reversed(range(first + 1)):
         x0_hat = model(x, _t(sched, i, x))
         noise = _randn(x, generator) if eta > 0 else None
         x = ddim_step(x, x0_hat, sched, i, eta, noise)

@@ -60,13 +60,12 @@ def evaluate(
     device: str = "cpu",
     method: str = "ours",
     m2m: M2MSetup | None = None,
-    invert_from: int = 0,
-    keep_input: bool = False,
+    options: dict | None = None,
 ) -> dict:
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
     conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
-    model; the target character's cached clips are its examples). ``invert_from`` /
-    ``keep_input``: the engine's inference options (:class:`~..blending.engine.BlendEngine`).
+    model; the target character's cached clips are its examples). ``options``: the engine's
+    inference options but ``spacing`` (keywords of :func:`~..blending.make_engine`).
     ``m2m``: how M2M runs (:class:`~.m2m.M2MSetup`); its default examples (``motion``) put the
     target's own clip of the ground truth's action among them, ``others`` leaves it out."""
     if method not in ("ours", "m2m"):
@@ -78,9 +77,7 @@ def evaluate(
         )
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
-    engine = (
-        make_engine(model, device, spacing, invert_from, keep_input) if method == "ours" else None
-    )
+    engine = make_engine(model, device, spacing, **(options or {})) if method == "ours" else None
     rows, skipped = [], []
     entries = index["entries"][:limit]
     if method == "m2m":

@@ -174,8 +174,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             limit=cfg.pairs.limit,
             spacing=spacing,
             device=cfg.device,
-            invert_from=int(cfg.get("invert_from", 0)),
-            keep_input=bool(cfg.get("keep_input", False)),
+            options={k: v for k, v in engine_options(cfg).items() if k != "spacing"},
         )
         if "retarget" in cfg.settings and (cfg.methods is None or "m2m" in cfg.methods):
             record["groundtruth_m2m"] = groundtruth.evaluate(

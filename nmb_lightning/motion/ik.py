@@ -14,8 +14,9 @@ the tree; it dominates a blend's runtime. Here each joint is solved once, parent
 
 The reference rotation is the parent's (local identity, as the reference IK's start) or the
 given initial rotations (``hybrid`` reconstruction: predicted rotations corrected toward
-predicted positions). Since the chain is solved from its parent's *solved* position, direction
-errors do not accumulate; what remains is the bone-length mismatch of the targets.
+predicted positions). Each bone aims from between its parent's target and *solved* positions
+(:func:`_aim`), so direction errors do not accumulate and the drift from the targets'
+bone-length mismatch is corrected a quarter at every bone.
 An optional Adam refinement on 6D parameters polishes the result (``refine_steps``).
 """
 
@@ -30,6 +31,7 @@ import torch
 from .skeleton import depth_levels
 
 MIN_BONE = 1e-9
+REACH = 0.25  # see _aim
 KABSCH_PRIOR = 1e-4  # weight of the pull toward the reference rotation, relative to the bones
 
 
@@ -126,12 +128,15 @@ def solve_ik(
     init_global: torch.Tensor | None = None,
     refine_steps: int = 0,
     refine_lr: float = 1e-2,
+    reach: float = REACH,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Global rotations (F, J, 3, 3) and the positions (F, J, 3) they produce.
 
     ``targets``: positions (F, J, 3); ``offsets``: rest bone vectors (J, 3) in the frame where
     identity rotations give the rest pose; ``init_global``: reference global rotations
-    (F, J, 3, 3), default local identity. The root is placed on its target.
+    (F, J, 3, 3), default local identity. The root is placed on its target. ``reach``: how
+    far each bone corrects its solved start's drift (see :func:`_aim`; 1 aims it straight
+    at its target end, 0 along its target direction).
     """
     dt = targets.dtype
     off = torch.as_tensor(np.asarray(offsets), dtype=dt, device=targets.device)
@@ -157,7 +162,7 @@ def solve_ik(
         if len(lv.single):
             s, c = torch.as_tensor(lv.single), torch.as_tensor(lv.single_child)
             a = (ref[:, s] @ unit[c][..., None])[..., 0]
-            b = torch.nn.functional.normalize(targets[:, c] - x[:, js[s]], dim=-1, eps=1e-12)
+            b = _aim(targets[:, c], targets[:, js[s]], x[:, js[s]], reach)
             rot[:, s] = swing(a, b) @ ref[:, s]
         if len(lv.multi):
             m = torch.as_tensor(lv.multi)
@@ -166,7 +171,7 @@ def solve_ik(
             )
             ref_m = ref[:, m]
             a = (ref_m[:, slot] @ unit[pc][..., None])[..., 0]
-            b = torch.nn.functional.normalize(targets[:, pc] - x[:, pj], dim=-1, eps=1e-12)
+            b = _aim(targets[:, pc], targets[:, pj], x[:, pj], reach)
             w = lengths[pc][None, :, None, None]
             h = torch.zeros(n_f, len(m), 3, 3, dtype=dt, device=targets.device)
             h.index_add_(1, slot, w * a[..., :, None] * b[..., None, :])
@@ -178,6 +183,21 @@ def solve_ik(
         return g, x  # the solve placed every joint from its solved parent: x is FK of g
     g = _refine(g, targets, par, off, refine_steps, refine_lr)
     return g, global_positions(g, targets[:, 0], par, off)
+
+
+def _aim(
+    end: torch.Tensor, start: torch.Tensor, solved: torch.Tensor, reach: float
+) -> torch.Tensor:
+    """The direction a bone is turned to: towards its target ``end`` from the point ``reach``
+    of the way from its target ``start`` to its ``solved`` start. Aiming from the solved
+    start itself (reach 1) puts each joint nearest its target, but where bone lengths of the
+    targets and the skeleton disagree the drift builds up along a long chain of short bones (a
+    snake's spine) until a solved start passes its bone's target end and the bone flips
+    between frames; reach 0.25 corrects a quarter of the drift at every bone instead, so it
+    stays near four times one bone's length error and changes smoothly with the targets
+    (measured in reports/pretrained/README.md)."""
+    src = start + reach * (solved - start) if reach != 1.0 else solved
+    return torch.nn.functional.normalize(end - src, dim=-1, eps=1e-12)
 
 
 def global_positions(

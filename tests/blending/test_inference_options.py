@@ -73,6 +73,56 @@ def test_feather_keeps_the_pure_zones_and_changes_only_the_transition(tiny_model
         make_engine(tiny_model, keep_input=True, feather=-1)
 
 
+def test_from_crossfade_starts_the_transition_there_and_runs_only_its_steps(tiny_model, walk_run):
+    """from_crossfade=0.4 of 5 steps: 2 denoising calls, not the chain's; the pure zones
+    the input's own; the same blend batched beside a cross blend (where the unused upper
+    steps are computed and overwritten) equals it alone (where they are skipped)."""
+    ref, tgt = walk_run
+    engine = make_engine(tiny_model, keep_input=True, from_crossfade=0.4)
+    calls = []
+    engine.progress = lambda stage, done, total: calls.append((stage, total))
+    out = engine.blend(ref, tgt, overlap=20, steps=5)
+    assert {c for c in calls if c[0] == "sampling"} == {("sampling", 2)}
+    assert sum(c[0] == "sampling" for c in calls) == 2
+    s, e = out.timeline.transition
+    np.testing.assert_allclose(out.features[0][:s], ref.features[:s], atol=1e-4, rtol=1e-4)
+    np.testing.assert_allclose(
+        out.features[0][e:], tgt.features[e - out.timeline.tgt_s :], atol=1e-4
+    )
+    full = make_engine(tiny_model, keep_input=True).blend(ref, tgt, overlap=20, steps=5)
+    assert np.abs(out.features[0][s:e] - full.features[0][s:e]).max() > 1e-3
+    engine.progress = None
+    raven = _subject(tiny_model, "Raven/Raven___Walk_0")
+    jobs = [BlendJob(ref, tgt, overlap=20), BlendJob(raven, ref, overlap=15, mode="cross")]
+    batched = engine.blend_many(jobs, steps=5)[0]
+    np.testing.assert_allclose(batched.features, out.features, atol=2e-4, rtol=1e-4)
+    with pytest.raises(BlendError, match="keep_input"):
+        make_engine(tiny_model, from_crossfade=0.4)
+
+
+def test_crossfade_states_are_each_inputs_own_at_the_ends_and_lerp_the_clean_level():
+    """α = 0 gives the reference's states, α = 1 the target's, at every level; the clean
+    level is the features' LERP."""
+    from nmb_lightning.blending.engine import _crossfade_states
+
+    sched = NoiseSchedule.cosine(100).respaced(5, "ddim")
+    g = torch.Generator().manual_seed(0)
+    x0r, x0t = torch.randn(6, 3, 13, generator=g), torch.randn(6, 3, 13, generator=g)
+    a = sched.alphas_cumprod
+
+    def states(x0):
+        eps = torch.randn(x0.shape, generator=g)
+        lv = [float(np.sqrt(a[i])) * x0 + float(np.sqrt(1 - a[i])) * eps for i in range(1, 5)]
+        return torch.stack([x0, *lv, eps])
+
+    ref, tgt = states(x0r), states(x0t)
+    alpha = np.array([0.0, 0.0, 0.3, 0.7, 1.0, 1.0])
+    mix = _crossfade_states(ref, tgt, alpha, sched)
+    torch.testing.assert_close(mix[:, :2], ref[:, :2], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(mix[:, 4:], tgt[:, 4:], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(mix[0, 2], 0.7 * x0r[2] + 0.3 * x0t[2], atol=1e-5, rtol=1e-5)
+
+
 def test_noise_scale_scales_only_the_fresh_noise(tiny_model, walk_run):
     """noise_scale: a cross blend's fresh starting noise at that std (0: every repetition the
     same), an in-skeleton blend (all its noise inverted) unchanged."""

@@ -133,6 +133,32 @@ def test_ik_from_random_init_and_with_noise():
     assert np.abs(pos.numpy() - truth).mean() < 0.02
 
 
+def test_ik_on_a_snakes_chain_with_short_target_bones_moves_as_smoothly_as_its_targets():
+    """A 20-bone chain whose smoothly slithering targets have bones 7 % shorter than the
+    skeleton's (a generated snake): the default solve is as smooth as the targets and stays
+    near them; aiming each bone from its solved start (reach 1, the old solve) flips bones
+    between frames."""
+    n_b, length, frames = 20, 0.172, 60
+    parents = np.arange(-1, n_b)
+    offsets = np.zeros((n_b + 1, 3))
+    offsets[1:, 2] = length
+    targets = np.zeros((frames, n_b + 1, 3))
+    for f in range(frames):
+        ang = 0.6 * np.sin(0.15 * f + 0.5 * np.arange(n_b))
+        bones = 0.93 * length * np.stack([np.sin(ang), 0 * ang, np.cos(ang)], -1)
+        targets[f, 1:] = np.cumsum(bones, 0)
+
+    def jerk(x):
+        return np.linalg.norm(np.diff(x.reshape(frames, -1), n=3, axis=0), axis=-1).mean()
+
+    t = torch.from_numpy(targets)
+    _, pos = solve_ik(t, parents, offsets)
+    assert jerk(pos.numpy()) < 1.5 * jerk(targets)
+    assert np.linalg.norm(pos.numpy() - targets, axis=-1).mean() < 0.1
+    _, reach1 = solve_ik(t, parents, offsets, reach=1.0)
+    assert jerk(reach1.numpy()) > 10 * jerk(targets)
+
+
 def test_original_space_export_recanonicalises_to_the_same_features(zoo, tmp_path):
     name = "Pony"  # raw units ~120, faces -135°, with position channels
     rest = read_clip(zoo / name / f"{name}_TPOSE.bvh")
