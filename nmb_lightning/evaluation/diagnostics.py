@@ -15,6 +15,9 @@ For in-skeleton pairs blended with DDIM inversion (the paper's setting):
 - ``jitter``: RMS second difference of root-relative joint positions per frame (canonical
   units) of the output's transition, and ``jitter_ratio`` = that over the same figure of the
   two input clips (1: as smooth as real motion);
+- ``jerk_ratio``: jerk (mean ‖Δ³‖ of root-relative positions) of the output's transition over
+  the mean jerk of the two whole input clips: the paper's Jerk ratio against the inputs
+  themselves rather than the character's other clips (1: as smooth as the inputs);
 - ``pure_jerk_ratio``: jerk (mean ‖Δ³‖ of root-relative positions) of the output's two pure
   zones over the same frames of the inputs, averaged: whether the round trip (invert, then
   sample) itself shakes (1: the input's own motion);
@@ -48,6 +51,7 @@ FIELDS = (
     "pure_ref_error",
     "jitter",
     "jitter_ratio",
+    "jerk_ratio",
     "pure_jerk_ratio",
     "seam_ratio",
 )
@@ -92,6 +96,7 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
     shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
     tgt_pos = positions_from_features(tgt.features)
     zones = [(out[:s], ref_pos[:s]), (out[e:], tgt_pos[e - res.timeline.tgt_s :])]
+    own = np.mean([_rr_jerk(x) for x in (ref_pos, tgt_pos)])
     pure = []
     for o, x in zones:
         real_jerk = _rr_jerk(x) if len(o) >= 4 else 0.0
@@ -104,6 +109,7 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
         "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
         "jitter": shake,
         "jitter_ratio": shake / real if real > 0 else float("nan"),
+        "jerk_ratio": _rr_jerk(out[s:e]) / own if own > 0 and e - s >= 4 else float("nan"),
         "pure_jerk_ratio": float(np.mean(pure)) if pure else float("nan"),
         "seam_ratio": seam_ratio(out, [ref_pos, tgt_pos], s, e),
     }
@@ -224,17 +230,19 @@ def render(record: dict) -> str:
 def format_rows(named: list[tuple[str, dict]]) -> str:
     lines = [
         "| checkpoint | pairs | t=0 error | t=0 error, input zeroed | inverted noise std | "
-        "pure-ref error | jitter | jitter ratio | pure-zone jerk ratio | seam ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "pure-ref error | jitter | jitter ratio | transition jerk ratio | pure-zone jerk ratio | "
+        "seam ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in named:
         # fields absent from records written before they existed: "–"
         zeroed, pure = d.get("t0_error_zero_input"), d.get("pure_jerk_ratio")
-        seam = d.get("seam_ratio")
+        seam, jr = d.get("seam_ratio"), d.get("jerk_ratio")
         lines.append(
             f"| {name} | {d['pairs']} | {d['t0_error']:.3f} | "
             f"{'–' if zeroed is None else f'{zeroed:.3f}'} | {d['noise_std']:.2f} | "
             f"{d['pure_ref_error']:.3f} | {d['jitter']:.4f} | {d['jitter_ratio']:.1f} | "
+            f"{'–' if jr is None else f'{jr:.1f}'} | "
             f"{'–' if pure is None else f'{pure:.1f}'} | "
             f"{'–' if seam is None else f'{seam:.1f}'} |"
         )

@@ -81,6 +81,7 @@ def test_diagnostics_of_bvh_files_blend_them_and_name_each_pair(tiny_run, tmp_pa
         assert r["pure_ref_error"] == pytest.approx(0.0, abs=1e-4)  # keep_input: the input
         assert r["pure_jerk_ratio"] == pytest.approx(1.0, abs=1e-3)
         assert r["jitter_ratio"] > 0 and np.isfinite(r["jitter_ratio"])
+        assert r["jerk_ratio"] > 0 and np.isfinite(r["jerk_ratio"])
     with pytest.raises(SystemExit):
         main([str(tiny_run["ckpt"]), "--files", str(walk)])  # an unpaired file
 
