@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import statistics
+from pathlib import Path
 
 import numpy as np
 
@@ -207,9 +208,10 @@ def _peak_rss_gb(threads: int) -> float:
 
 @register("shipped")
 def bench_shipped(repeats: int = 3) -> list[Result]:
-    """Issue 26's figure: a 20-step zoo blend (Wolf walk → run, blend's defaults: keep_input,
-    overlap 30) with the shipped ``pretrained:zoo`` model, per stage and in all, and the same
-    blend through the command in a fresh process (loading, cache, BVH and GIF included)."""
+    """Issue 26's figure: a 20-step zoo blend (Wolf walk → run, overlap 30, the inference
+    options of ``conf/blend.yaml``: keep_input, from_crossfade) with the shipped
+    ``pretrained:zoo`` model, per stage and in all, and the same blend through the command in
+    a fresh process (loading, cache, BVH and GIF included)."""
     import subprocess
     import sys
     import tempfile
@@ -225,7 +227,12 @@ def bench_shipped(repeats: int = 3) -> list[Result]:
     model = load_checkpoint("pretrained:zoo")
     cache = model.open_cache(required=True)  # the zoo cache, built on first use
     ref, tgt = (cached_subject(cache, "Wolf", s) for s in ("Wolf___Walk_0", "Wolf___Run_0"))
-    engine = make_engine(model, keep_input=True)
+    from omegaconf import OmegaConf
+
+    from ..blending.pipeline import engine_options
+
+    blend_conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "blend.yaml")
+    engine = make_engine(model, **engine_options(blend_conf))  # what `blend` runs
     engine.blend(ref, tgt, overlap=OVERLAP, steps=2)  # warm-up
     model_s, export_s = [], []
     for _ in range(max(repeats, 1)):

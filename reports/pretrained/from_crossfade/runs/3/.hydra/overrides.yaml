@@ -1,0 +1,11 @@
+- ckpt_path=pretrained\:zoo
+- fid_ckpt=local/runs/mainjob/checkpoints/last.ckpt
+- settings=[in_skel]
+- methods=[ours_ddim,nla_euler,gt]
+- pairs.category=walk_run
+- groundtruth=True
+- probes=False
+- keep_input=True
+- steps=20
+- threads=1
+- from_crossfade=0.5
