@@ -12,3 +12,4 @@ blend_preview:             # after each validation, one pair's blend strip (PNG;
   steps: 10
   every: 1
   keep_input: true         # as blend makes it
+  from_crossfade: 0.3

@@ -96,7 +96,6 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
     shake = jitter(out[max(s - 1, 0) : e + 1])  # the transition, one frame either side
     tgt_pos = positions_from_features(tgt.features)
     zones = [(out[:s], ref_pos[:s]), (out[e:], tgt_pos[e - res.timeline.tgt_s :])]
-    own = np.mean([_rr_jerk(x) for x in (ref_pos, tgt_pos)])
     pure = []
     for o, x in zones:
         real_jerk = _rr_jerk(x) if len(o) >= 4 else 0.0
@@ -109,7 +108,7 @@ def blend_figures(engine: BlendEngine, res, ref: Subject, tgt: Subject) -> dict:
         "pure_ref_error": float(np.linalg.norm(rr - rr_ref, axis=-1).mean()) if s else np.nan,
         "jitter": shake,
         "jitter_ratio": shake / real if real > 0 else float("nan"),
-        "jerk_ratio": _rr_jerk(out[s:e]) / own if own > 0 and e - s >= 4 else float("nan"),
+        "jerk_ratio": transition_jerk_ratio(out, [ref_pos, tgt_pos], s, e),
         "pure_jerk_ratio": float(np.mean(pure)) if pure else float("nan"),
         "seam_ratio": seam_ratio(out, [ref_pos, tgt_pos], s, e),
     }
@@ -127,6 +126,13 @@ def seam_ratio(out: np.ndarray, inputs: list[np.ndarray], s: int, e: int) -> flo
     d = steps(out)
     jumps = [d[k - 1] for k in (s, e) if 1 <= k <= len(d)]
     return float(max(jumps) / typical) if jumps and typical > 0 else float("nan")
+
+
+def transition_jerk_ratio(out: np.ndarray, inputs: list[np.ndarray], s: int, e: int) -> float:
+    """Jerk of ``out``'s transition [s, e) over the mean jerk of the whole ``inputs``, all
+    root-relative (T, J, 3); NaN under 4 transition frames or for still inputs."""
+    own = float(np.mean([_rr_jerk(x) for x in inputs]))
+    return _rr_jerk(out[s:e]) / own if own > 0 and e - s >= 4 else float("nan")
 
 
 def _rr_jerk(positions: np.ndarray) -> float:

@@ -38,11 +38,13 @@ class BlendPreview(L.Callback):
         every: int = 1,
         invert_from: int = 0,
         keep_input: bool = False,
+        from_crossfade: float = 0.0,
     ):
         self.dirpath = Path(dirpath)
         self.pair, self.steps, self.overlap = pair, steps, overlap
         self.frames, self.size, self.every = frames, size, max(int(every), 1)
         self.invert_from, self.keep_input = invert_from, keep_input
+        self.from_crossfade = from_crossfade
         self._count = 0
         self.written: list[Path] = []
 
@@ -80,6 +82,7 @@ class BlendPreview(L.Callback):
             device=pl_module.device,
             invert_from=self.invert_from,
             keep_input=self.keep_input,
+            from_crossfade=self.from_crossfade,
         )
         was_training = pl_module.net.training
         try:

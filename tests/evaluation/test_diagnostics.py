@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nmb_lightning.commands.diagnostics import main
-from nmb_lightning.evaluation.diagnostics import FIELDS, jitter, seam_ratio
+from nmb_lightning.evaluation.diagnostics import FIELDS, jitter, seam_ratio, transition_jerk_ratio
 
 
 def test_jitter_is_zero_for_uniform_motion_and_grows_with_noise():
@@ -81,7 +81,6 @@ def test_diagnostics_of_bvh_files_blend_them_and_name_each_pair(tiny_run, tmp_pa
         assert r["pure_ref_error"] == pytest.approx(0.0, abs=1e-4)  # keep_input: the input
         assert r["pure_jerk_ratio"] == pytest.approx(1.0, abs=1e-3)
         assert r["jitter_ratio"] > 0 and np.isfinite(r["jitter_ratio"])
-        assert r["jerk_ratio"] > 0 and np.isfinite(r["jerk_ratio"])
     with pytest.raises(SystemExit):
         main([str(tiny_run["ckpt"]), "--files", str(walk)])  # an unpaired file
 
@@ -96,3 +95,17 @@ def test_seam_ratio_sees_a_pop_the_transition_window_leaves_out():
     popped = clip.copy()
     popped[10:30, 1, 0] += 5.0  # the transition [10, 30) displaced: a pop at 10 and at 30
     assert seam_ratio(popped, [clip], 10, 30) == pytest.approx(6.0)
+
+
+def test_transition_jerk_ratio_is_one_for_the_inputs_own_motion_and_sees_a_shake():
+    """A joint on a cubic path (third difference 6 every frame): a copy's transition has ratio
+    1; a ±2 alternating shake on the transition's 21 frames adds ∓16 to each third
+    difference, |6 ∓ 16| averaging 16 over its 18, so the ratio is 16 / 6."""
+    t = np.arange(40, dtype=float)
+    clip = np.zeros((40, 2, 3))
+    clip[:, 1, 0] = t**3
+    assert transition_jerk_ratio(clip, [clip, clip], 10, 31) == pytest.approx(1.0)
+    shaken = clip.copy()
+    shaken[10:31, 1, 0] += 2.0 * (-1.0) ** np.arange(21)
+    assert transition_jerk_ratio(shaken, [clip], 10, 31) == pytest.approx(16.0 / 6.0)
+    assert np.isnan(transition_jerk_ratio(clip, [clip], 10, 12))  # under 4 frames
