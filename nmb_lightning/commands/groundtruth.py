@@ -61,8 +61,8 @@ def main(argv: list[str] | None = None) -> int:
             steps=a.steps,
             seed=a.seed,
             limit=a.limit,
-            spacing=a.spacing,
             device=a.device,
+            options={"spacing": a.spacing},
         )
         res.update(started)
         print(table(res))

@@ -56,7 +56,6 @@ def evaluate(
     seed: int = 0,
     limit: int | None = None,
     zoo_dir: str | Path | None = None,
-    spacing: str = "ddim",
     device: str = "cpu",
     method: str = "ours",
     m2m: M2MSetup | None = None,
@@ -65,7 +64,7 @@ def evaluate(
     """Every ground-truth entry through the model (``cache``: the zoo's, for the characters'
     conditions); ``method="m2m"``: the retargeting entries through Motion2Motion instead (no
     model; the target character's cached clips are its examples). ``options``: the engine's
-    inference options but ``spacing`` (keywords of :func:`~..blending.make_engine`).
+    inference options (keywords of :func:`~..blending.make_engine`, ``spacing`` among them).
     ``m2m``: how M2M runs (:class:`~.m2m.M2MSetup`); its default examples (``motion``) put the
     target's own clip of the ground truth's action among them, ``others`` leaves it out."""
     if method not in ("ours", "m2m"):
@@ -77,7 +76,8 @@ def evaluate(
         )
     raw = index_path.parent.parent
     index = json.loads(index_path.read_text())
-    engine = make_engine(model, device, spacing, **(options or {})) if method == "ours" else None
+    options = options or {}
+    engine = make_engine(model, device, **options) if method == "ours" else None
     rows, skipped = [], []
     entries = index["entries"][:limit]
     if method == "m2m":
@@ -141,7 +141,7 @@ def evaluate(
         "method": method,
         "checkpoint": str(model.path) if model is not None else None,
         "steps": steps,
-        "spacing": spacing,
+        "spacing": options.get("spacing", "ddim"),
         "seed": seed,
         "rows": rows,
         "summary": summary,

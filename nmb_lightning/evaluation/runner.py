@@ -105,7 +105,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     fid = None
     if cfg.get("fid_ckpt"):
         fid = make_engine(load_checkpoint(cfg.fid_ckpt, cfg.device), cfg.device)
-    ours = make_engine(model, cfg.device, **engine_options(cfg))
+    options = engine_options(cfg)  # the inference options, for the pairs and the ground truth
+    ours = make_engine(model, cfg.device, **options)
     ev = Evaluator(ours, cache, ecfg, anytop, fid)
     out = Path(cfg.out_dir)
     p = cfg.pairs
@@ -172,9 +173,8 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             steps=int(cfg.steps),
             seed=int(cfg.seed),
             limit=cfg.pairs.limit,
-            spacing=spacing,
             device=cfg.device,
-            options={k: v for k, v in engine_options(cfg).items() if k != "spacing"},
+            options=options,
         )
         if "retarget" in cfg.settings and (cfg.methods is None or "m2m" in cfg.methods):
             record["groundtruth_m2m"] = groundtruth.evaluate(
