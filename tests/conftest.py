@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from . import cli
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("NMB_SHARED_DATA", REPO.parent / "shared" / "data"))
@@ -103,7 +104,7 @@ def _train_tiny(root: Path, run: Path, *extra: str) -> Path:
         "logger=none",
         *extra,
     ]
-    res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    res = cli.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     ckpt = run / "checkpoints" / "last.ckpt"
     assert ckpt.exists()

@@ -6,6 +6,7 @@ writes past it fail with EFBIG as they fail with ENOSPC on a full device, and no
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import resource
@@ -20,25 +21,29 @@ import torch
 from nmb_lightning.data.cache import open_cache
 from nmb_lightning.utils.fs import DiskFullError, atomic_write_text
 
+from . import cli
 from .conftest import REPO
 
 pytestmark = pytest.mark.skipif(not hasattr(resource, "RLIMIT_FSIZE"), reason="needs POSIX")
 
 
-def _run(args: list[str], limit: int | None = None) -> subprocess.CompletedProcess:
-    def cap() -> None:
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+def _cap(limit: int) -> None:
+    """In the command's process: writes past ``limit`` bytes fail with EFBIG."""
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
+
+def _run(args: list[str], limit: int | None = None) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_MODE": "offline", "OMP_NUM_THREADS": "1"}
-    return subprocess.run(
+    return cli.run(
         [sys.executable, "-m", *args],
         cwd=REPO,
         env=env,
         capture_output=True,
         text=True,
         timeout=600,
-        preexec_fn=cap if limit else None,
+        preexec_fn=functools.partial(_cap, limit) if limit else None,
+        fork=limit is None,  # a forked command's output goes to files, which the limit caps
     )
 
 

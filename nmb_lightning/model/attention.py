@@ -33,7 +33,10 @@ def shared(cond: dict, name: str, like: torch.Tensor, build) -> torch.Tensor:
     be saved for a later backward); the masks and codes carry no gradient.
     """
     store = cond.setdefault(SHARED, {})
-    key = (name, like.dtype, like.device, torch.is_inference_mode_enabled())
+    # torch.compile cannot trace the inference-mode query (a graph break in every layer):
+    # inside a compiled region the key leaves the mode out
+    compiling = torch.compiler.is_compiling()
+    key = (name, like.dtype, like.device, not compiling and torch.is_inference_mode_enabled())
     if key not in store:
         store[key] = build()
     return store[key]

@@ -6,11 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ..cli import run
 from ..conftest import REPO
 
 
 def cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run(
+    return run(
         [sys.executable, "-m", "nmb_lightning.blend", *args],
         cwd=cwd,
         capture_output=True,

@@ -68,11 +68,12 @@ def test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache(tmp_path):
 
     from nmb_lightning.data.cache import open_cache
 
+    from .. import cli
     from ..conftest import REPO
 
     env = {**os.environ, "NMB_DATA_DIR": str(tmp_path / "data")}
     procs = [
-        subprocess.Popen(
+        cli.Popen(
             [
                 sys.executable,
                 "-m",
@@ -107,7 +108,7 @@ def test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache(tmp_path):
         f"hydra.run.dir={tmp_path / 'c'}",
     ]
     procs.append(
-        subprocess.Popen(
+        cli.Popen(
             evaluate, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
     )

@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -15,6 +14,7 @@ import pytest
 from nmb_lightning.blending import CheckpointError, SubjectError, blend_clips, load_checkpoint
 from nmb_lightning.motion import load_bvh
 
+from .. import cli
 from ..conftest import _train_tiny
 
 FAST = dict(steps=3, gif=False, overlap=20)
@@ -84,7 +84,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     env = {**os.environ, "NMB_DATA_DIR": str(tmp_path / "mine"), "WANDB_MODE": "offline"}
-    res = subprocess.run(
+    res = cli.run(
         [
             sys.executable,
             "-m",

@@ -13,6 +13,8 @@ import pytest
 
 from nmb_lightning.utils.safe_npy import UnsafePickleError, load_npy_plain
 
+from .. import cli
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -35,7 +37,7 @@ def _anytop_folder(root: Path, cond) -> Path:
 
 def _preprocess(src: Path, out: Path) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "nmb_lightning.preprocess", f"raw_dir={src}", f"out_dir={out}"]
-    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300)
+    return cli.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300)
 
 
 def test_a_crafted_cond_npy_runs_nothing_and_is_refused_in_one_line(tmp_path):

@@ -13,6 +13,7 @@ import pytest
 
 from nmb_lightning.motion import BVHError, bvh_to_features, load_bvh
 
+from .. import cli
 from ..conftest import REPO
 
 BAD = Path(__file__).resolve().parent / "bad"
@@ -79,7 +80,7 @@ def test_api_answers_valid_but_unusable_files_clearly(name, tmp_path):
 
 
 def _run(module: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
+    return cli.run(
         [sys.executable, "-m", module, *args], cwd=REPO, capture_output=True, text=True, timeout=600
     )
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -13,6 +12,7 @@ import pytest
 
 from nmb_lightning.data.cache import NAMES_FILE, CacheError, open_cache
 
+from .. import cli
 from ..conftest import REPO
 
 
@@ -54,7 +54,7 @@ def test_a_clip_changed_in_place_is_caught_by_its_digest_before_training(cache, 
     open_cache(cache, verify="size")  # size alone cannot see it
     with pytest.raises(CacheError, match="differs from what the manifest recorded"):
         open_cache(cache, verify="digest")
-    res = subprocess.run(
+    res = cli.run(
         [
             sys.executable,
             "-m",

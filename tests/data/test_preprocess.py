@@ -6,7 +6,6 @@ import hashlib
 import json
 import os
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -16,6 +15,7 @@ from nmb_lightning.data.cache import CacheError, open_cache
 from nmb_lightning.data.preprocess import PreprocessError, preprocess, select_subset
 from nmb_lightning.motion import bvh_to_features
 
+from .. import cli
 from ..conftest import REPO, requires_shared
 
 pytestmark = requires_shared
@@ -115,7 +115,7 @@ def _cli(args, env=None, check=True, kill_after_writes: int = 0):
         **(env or {}),
     }
     runner = ["tests.kill", "writes", str(kill_after_writes)] if kill_after_writes else []
-    res = subprocess.run(
+    res = cli.run(
         [sys.executable, "-m", *runner, "nmb_lightning.preprocess", *args],
         cwd=REPO,
         env=env,

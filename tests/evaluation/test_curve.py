@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 import sys
 
 import pytest
 
 from tests.conftest import REPO
+
+from .. import cli
 
 
 def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
@@ -29,7 +30,7 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
         "pairs.limit=2",
         "repetitions=1",
     ]
-    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    res = cli.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads((out / "curve.json").read_text())
     (row,) = rec["rows"]  # the tiny run keeps one step checkpoint (step 20)
@@ -52,7 +53,7 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
     assert table.startswith("| step | of run |") and "| 20 | 100% |" in table
     # the committed-record path: the table again from the record, byte for byte
     (out / "curve.md").unlink()
-    res = subprocess.run(
+    res = cli.run(
         [sys.executable, "-m", "nmb_lightning.report", str(out), "--curve"],
         cwd=REPO,
         capture_output=True,
@@ -62,14 +63,14 @@ def test_curve_of_a_run_and_its_rebuild(tiny_run, tmp_path):
     assert (out / "curve.md").read_text() == table
     # resumable: a second call reuses the evaluation folder (no new evaluation)
     before = (out / "step_0000020" / "metrics.json").stat().st_mtime_ns
-    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    res = cli.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert (
         res.returncode == 0 and (out / "step_0000020" / "metrics.json").stat().st_mtime_ns == before
     )
 
 
 def test_curve_of_a_folder_without_checkpoints_is_one_line(tmp_path):
-    res = subprocess.run(
+    res = cli.run(
         [sys.executable, "-m", "nmb_lightning.commands.curve", str(tmp_path)],
         cwd=REPO,
         capture_output=True,

@@ -26,6 +26,7 @@ from nmb_lightning.evaluation.m2m import (
 )
 from nmb_lightning.motion import load_bvh
 
+from .. import cli
 from ..conftest import REPO
 
 
@@ -101,7 +102,7 @@ def test_corresponded_joints_follow_the_source(cache):
 
 def _cli(cache_dir, target, out) -> subprocess.CompletedProcess:
     args = ["--cache", str(cache_dir), "--source", "Wolf/Wolf___Walk_0", "--target", target]
-    return subprocess.run(
+    return cli.run(
         [sys.executable, "-m", "nmb_lightning.commands.m2m", *args, "--out", str(out)],
         cwd=REPO,
         capture_output=True,

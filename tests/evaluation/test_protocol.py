@@ -13,12 +13,13 @@ from nmb_lightning.blending import Schedule, Timeline
 from nmb_lightning.evaluation import category, crossfade, make_pairs, read_pairs, write_pairs
 from nmb_lightning.evaluation.protocol import EvalConfig, Evaluator
 
+from .. import cli
 from ..conftest import REPO
 
 
 def evaluate_cli(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
     """``python -m nmb_lightning.evaluate <args>`` from the repository, output captured."""
-    return subprocess.run(
+    return cli.run(
         [sys.executable, "-m", "nmb_lightning.evaluate", *args],
         cwd=REPO,
         capture_output=True,

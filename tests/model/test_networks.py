@@ -145,3 +145,15 @@ def test_sinusoidal_layout():
     assert e.shape == (3, 8)
     torch.testing.assert_close(e[0], torch.tensor([1.0] * 4 + [0.0] * 4))
     assert e[2, 0] == pytest.approx(np.cos(5.0)) and e[2, 4] == pytest.approx(np.sin(5.0))
+
+
+def test_the_denoiser_traces_for_torch_compile_as_one_graph(tiny):
+    """``compile=true`` compiles the decoder: the per-batch masks' cache must not break the
+    graph (the inference-mode query did, once in every layer)."""
+    batch = collate_motion([_item(6, 10, 0), _item(9, 12, 1)])
+    cond = batch.condition()
+    t = torch.full((2,), 7)
+    z = tiny.encode(batch.motion, cond)
+    explained = torch._dynamo.explain(tiny)(batch.motion, t, cond, z)
+    assert explained.graph_break_count == 0, explained.break_reasons
+    assert explained.graph_count == 1

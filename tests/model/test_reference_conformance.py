@@ -6,7 +6,6 @@ every test here is skipped, saying why.
 
 from __future__ import annotations
 
-import subprocess
 import sys
 
 import numpy as np
@@ -22,6 +21,8 @@ from nmb_lightning.model.reference import (
     to_reference,
 )
 from tests.conftest import SHARED_DATA
+
+from .. import cli
 
 GOLDEN = SHARED_DATA / "reference"
 pytestmark = pytest.mark.skipif(
@@ -137,7 +138,7 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     src = tmp_path / "model000000100.pt"
     torch.save(dict(golden.state), src)
     out = tmp_path / "converted.ckpt"
-    r = subprocess.run(
+    r = cli.run(
         [
             sys.executable,
             "-m",
@@ -160,7 +161,7 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
     # a file that is not a state dict: one line, exit code 2, nothing written
     bad = tmp_path / "notes.pt"
     bad.write_text("not a checkpoint")
-    r = subprocess.run(
+    r = cli.run(
         [
             sys.executable,
             "-m",
@@ -177,7 +178,7 @@ def test_convert_cli_writes_a_checkpoint_we_load(golden, tmp_path):
 
 
 def test_conformance_cli_prints_the_table():
-    r = subprocess.run(
+    r = cli.run(
         [sys.executable, "-m", "nmb_lightning.commands.conformance"],
         capture_output=True,
         text=True,

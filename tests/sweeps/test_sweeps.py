@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+from .. import cli
 from ..conftest import REPO
 
 ENV = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
@@ -38,7 +39,7 @@ def tiny(data_dir: Path) -> list[str]:
 
 
 def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
-    res = subprocess.run(
+    res = cli.run(
         [sys.executable, *args], cwd=REPO, env=ENV, capture_output=True, text=True, timeout=timeout
     )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]

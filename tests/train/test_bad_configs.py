@@ -8,13 +8,14 @@ import sys
 
 import pytest
 
+from .. import cli
 from ..conftest import REPO
 
 
 def _run(*args: str, tmp) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_MODE": "offline", "NMB_LOG_DIR": str(tmp)}
     env.pop("HYDRA_FULL_ERROR", None)
-    return subprocess.run(
+    return cli.run(
         [sys.executable, "-m", *args],
         cwd=REPO,
         env=env,

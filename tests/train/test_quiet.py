@@ -12,6 +12,7 @@ def test_a_training_run_prints_no_library_tips_or_deprecation_notes(zoo_cache, t
         "trainer.max_steps=12",  # more steps than the zoo's batches per epoch
         "trainer.log_every_n_steps=50",
         "logger=csv",
+        fork=False,  # a fresh interpreter: what its imports print counts too
     )
     text = res.stdout + res.stderr
     for note in ("litlogger", "smaller than the logging interval", "is deprecated"):

@@ -13,6 +13,7 @@ import time
 import pytest
 import torch
 
+from .. import cli
 from ..conftest import REPO
 
 
@@ -49,7 +50,7 @@ def test_multirun_with_a_failing_job_and_rerun(tmp_path):
         "model.net.heads=4,3",
     )  # 32 channels do not split into 3 heads: job 1 fails
     env = {**os.environ, "WANDB_MODE": "offline"}
-    first = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    first = cli.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stderr[-3000:]
     assert (sweep / "0" / "done.json").exists() and (sweep / "0" / ".hydra").is_dir()
     metrics = json.loads((sweep / "0" / "metrics.json").read_text())
@@ -57,7 +58,7 @@ def test_multirun_with_a_failing_job_and_rerun(tmp_path):
     assert "eval/in_skel/ours_ddim/fid" in json.loads((sweep / "0" / "done.json").read_text())
     failed = json.loads((sweep / "1" / "failed.json").read_text())
     assert failed["error"] and not (sweep / "1" / "done.json").exists()
-    again = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    again = cli.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0
     assert "0: already done" in again.stdout  # job 0 is not trained again
     assert (sweep / "1" / "failed.json").exists()  # job 1 was tried again and failed again
@@ -77,7 +78,7 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
     ]
     env = {**os.environ, "WANDB_MODE": "offline"}
     run = [sys.executable, "-m"]
-    killed = subprocess.run(
+    killed = cli.run(
         [*run, "tests.kill", "step", "3", *args],
         cwd=REPO,
         env=env,
@@ -89,9 +90,7 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
     job0, job1 = sweep / "0", sweep / "1"
     assert (job0 / "checkpoints" / "last.ckpt").exists() and not (job0 / "done.json").exists()
     assert not (job1 / "done.json").exists()
-    again = subprocess.run(
-        [*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
-    )
+    again = cli.run([*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stderr[-3000:]
     assert f"{job0}: resuming the interrupted job" in again.stdout
     assert f"{job1}: resuming" not in again.stdout
@@ -100,11 +99,9 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
         assert ckpt["global_step"] == 4
         assert json.loads((job / "job.json").read_text())["state"] == "done"
         assert "val/loss" in json.loads((job / "done.json").read_text())
-    third = subprocess.run(
-        [*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
-    )
+    third = cli.run([*run, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert third.returncode == 0 and third.stdout.count("already done") == 2
-    report = subprocess.run(
+    report = cli.run(
         [
             *run,
             "nmb_lightning.report",
@@ -140,7 +137,7 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
         "seed=1,2",
     )
     env = {**os.environ, "WANDB_MODE": "offline"}
-    proc = subprocess.Popen(
+    proc = cli.Popen(
         args,
         cwd=REPO,
         env=env,
@@ -157,7 +154,7 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     assert not list(sweep.glob("*/done.json")), "the sweep ended before it was killed"
-    again = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    again = cli.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stderr[-3000:]
     resumed = again.stdout.count("resuming the interrupted job")
     assert resumed >= 1
@@ -181,7 +178,7 @@ def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tmp_path)
     )
     env = {**os.environ, "WANDB_MODE": "offline"}
     with file_lock(sweep / "0" / ".job.lock"):
-        proc = subprocess.Popen(
+        proc = cli.Popen(
             args, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
         seen = []

@@ -15,6 +15,7 @@ from PIL import Image
 
 from nmb_lightning.data.preprocess import preprocess
 
+from .. import cli
 from ..conftest import REPO
 
 
@@ -24,12 +25,17 @@ def cache(zoo_cache) -> Path:
 
 
 def train(
-    run_dir: Path, *overrides: str, check: bool = True, kill: tuple[str, int] | None = None
+    run_dir: Path,
+    *overrides: str,
+    check: bool = True,
+    kill: tuple[str, int] | None = None,
+    fork: bool = True,
 ) -> subprocess.CompletedProcess:
-    """``kill``: (moment, n) of tests/kill.py, a SIGKILL planted in the run."""
+    """``kill``: (moment, n) of tests/kill.py, a SIGKILL planted in the run; ``fork``: see
+    tests/cli.py (False: a fresh interpreter, import-time output included)."""
     env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
     runner = ["tests.kill", kill[0], str(kill[1])] if kill else []
-    res = subprocess.run(
+    res = cli.run(
         [
             sys.executable,
             "-m",
@@ -43,6 +49,7 @@ def train(
         capture_output=True,
         text=True,
         timeout=600,
+        fork=fork,
     )
     if check:
         assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
