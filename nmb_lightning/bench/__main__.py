@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    from ..utils.runs import provenance
+
+    started = provenance("nmb_lightning.bench", argv)  # the code the figures start on
     rows: list[Result] = []
     for name in names:
         try:
@@ -107,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             allocator=active(),
         )
         for r in rows:
-            record["results"][f"{r.bench}/{r.name}"] = r.as_dict()
+            record["results"][f"{r.bench}/{r.name}"] = {**r.as_dict(), **started}
         from ..utils.fs import atomic_write_text
 
         atomic_write_text(path, json.dumps(record, indent=2) + "\n")

@@ -65,7 +65,7 @@ def bench_gpu(repeats: int) -> list[Result]:
 
         def step(precision=precision):
             with torch.autocast("cuda", dtype=torch.bfloat16, enabled=precision == "bf16"):
-                loss = module._loss(batch)["loss"]
+                loss = module.losses(batch)["loss"]
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

@@ -124,7 +124,7 @@ def _train_step_seconds(net, batch, repeats: int) -> list[float]:
     times = []
     for k in range(repeats + 1):  # the first one warms up
         t0 = time.perf_counter()
-        loss = module._loss(batch)["loss"]
+        loss = module.losses(batch)["loss"]
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -56,7 +56,7 @@ def _measure(cache_dir: str, padded: bool, repeats: int, recompute_ffn: bool, ou
         # the first step warms up and counts FLOPs; the timed ones run bare
         counter = FlopCounterMode(display=False) if k == 0 else contextlib.nullcontext()
         with counter:
-            loss = module._loss(b)["loss"]
+            loss = module.losses(b)["loss"]
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -184,7 +184,7 @@ def _quickstart(cache_dir: str, repeats: int, out) -> None:
         module.train()
 
         def step(b) -> None:
-            loss = module._loss(b)["loss"]
+            loss = module.losses(b)["loss"]
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -204,7 +204,33 @@ def _quickstart(cache_dir: str, repeats: int, out) -> None:
                 step(b)
             times[k].append((time.perf_counter() - t0) / len(batches))
     joints = [int(b.motion.shape[2]) for b in batches]
-    out.put((times, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, joints))
+    mem = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    out.put((times, mem, joints, *_step_limits(steps["default"], batches)))
+
+
+MATMULS = ("aten::mm", "aten::bmm", "aten::addmm", "aten::baddbmm", "aten::addbmm")
+
+
+def _step_limits(step, batches) -> tuple[float, float, float]:
+    """(counted FLOP of a step, the matmul kernels' share of its op time, a plain matmul's
+    GFLOP/s): the step's distance from this machine's limit, and how much of it fusing or
+    removing everything that is not a matmul could win at most."""
+    from torch.profiler import ProfilerActivity, profile
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from .network import matmul_gflops
+
+    counter = FlopCounterMode(display=False)
+    with counter:
+        for b in batches:
+            step(b)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for b in batches:
+            step(b)
+    ops = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in ops)
+    mm = sum(e.self_cpu_time_total for e in ops if e.key in MATMULS)
+    return counter.get_total_flops() / len(batches), mm / total, matmul_gflops()
 
 
 @register("quickstart")
@@ -217,7 +243,9 @@ def bench_quickstart(repeats: int) -> list[Result]:
     with tempfile.TemporaryDirectory() as tmp:
         cache = Path(tmp) / "cache"
         preprocess(ensure_zoo(Path(tmp) / "data", 0), cache, embedder="zeros", progress=False)
-        times, mem, joints = in_fresh_process(_quickstart, str(cache), max(repeats, 3))
+        times, mem, joints, flops, mm_share, limit = in_fresh_process(
+            _quickstart, str(cache), max(repeats, 3)
+        )
     r = time_result(
         "quickstart",
         "train_step",
@@ -234,4 +262,20 @@ def bench_quickstart(repeats: int) -> list[Result]:
         note="the same step without dropout (experiment=zoo_fast), timed pass by pass beside it",
     )
     r0.ratio, r0.compared_to = r.median / r0.median, "train_step"
-    return [r, r0]
+    rate = flops / r.median / 1e9
+    share = Result(
+        "quickstart",
+        "train_step_matmul_share",
+        100 * rate / limit,
+        100 * rate / limit,
+        100 * rate / limit,
+        "% of matmul",
+        True,
+        note=(
+            f"{flops / 1e9:.1f} GFLOP counted a step = {rate:.1f} GFLOP/s against a plain "
+            f"matmul's {limit:.1f}; matmul kernels {100 * mm_share:.0f} % of the step's op "
+            f"time, so without faster matmuls no change to the rest can make the step more "
+            f"than {1 / mm_share:.2f}x faster"
+        ),
+    )
+    return [r, r0, share]

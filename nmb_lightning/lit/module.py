@@ -91,9 +91,12 @@ class NMBLitModule(L.LightningModule):
             t = torch.where(pick, low, t)
         return t
 
-    def _loss(
+    def losses(
         self, batch: MotionBatch, generator: torch.Generator | None = None, train: bool = True
     ) -> dict[str, torch.Tensor]:
+        """The training objective of one batch (``loss`` and its parts): what a training step
+        minimises and validation reports (``train=False``: uniform timesteps); public so
+        benchmarks and tests time and check the step without a Trainer."""
         x0 = batch.motion
         n = len(batch)
         dev = x0.device
@@ -115,7 +118,7 @@ class NMBLitModule(L.LightningModule):
         )
 
     def training_step(self, batch: MotionBatch, batch_idx: int):
-        losses = self._loss(batch)
+        losses = self.losses(batch)
         if not torch.isfinite(losses["loss"]):
             msg = f"non-finite loss at step {self.global_step} on clips {', '.join(batch.clips)}"
             if self.hparams.nan_policy == "stop":
@@ -130,7 +133,7 @@ class NMBLitModule(L.LightningModule):
     def validation_step(self, batch: MotionBatch, batch_idx: int) -> None:
         # Same noise and timesteps at every validation, so the curve measures the model only.
         g = torch.Generator(device=batch.motion.device).manual_seed(1000 + batch_idx)
-        losses = self._loss(batch, g, train=False)  # uniform t: comparable across recipes
+        losses = self.losses(batch, g, train=False)  # uniform t: comparable across recipes
         for k, v in losses.items():
             self.log(f"val/{k}", v, prog_bar=k == "loss", batch_size=len(batch), sync_dist=True)
 

@@ -39,7 +39,7 @@ def test_overfits_one_clip(shared_data, tmp_path):
     def val_loss() -> float:
         module.eval()
         with torch.no_grad():
-            return module._loss(val, torch.Generator().manual_seed(7))["loss"].item()
+            return module.losses(val, torch.Generator().manual_seed(7))["loss"].item()
 
     opt = module.configure_optimizers()
     first = val_loss()
@@ -47,7 +47,7 @@ def test_overfits_one_clip(shared_data, tmp_path):
     module.train()
     for step in range(STEPS):
         batch = collate_motion([ds[(0, 4 * step + k)] for k in range(4)])  # 4 random crops
-        loss = module._loss(batch)["loss"]
+        loss = module.losses(batch)["loss"]
         opt.zero_grad()
         loss.backward()
         opt.step()
