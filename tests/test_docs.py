@@ -99,3 +99,42 @@ def test_readme_links_point_at_files_that_exist():
         if path and not (README.parent / path).exists():
             broken.append(target)
     assert not broken, f"README.md links to missing files: {broken}"
+
+
+RECORD_SUFFIXES = {".md", ".json", ".csv", ".txt", ".tsv", ".yaml", ".log"}
+NUMBER = re.compile(r"(?<![\w.])\d+\.\d+(?![\w.])")
+DURATION = re.compile(r"\d+ min \d+ s")
+
+
+def _figures(text: str) -> set[str]:
+    """A text's figures: decimal numbers and 'N min M s' durations outside code."""
+    text = re.sub(r"```.*?```", "", text, flags=re.S)
+    text = re.sub(r"`[^`]*`", "", text)  # versions, paths, overrides
+    return set(NUMBER.findall(text)) | set(DURATION.findall(text))
+
+
+def unrecorded(text: str, records: str) -> list[str]:
+    """The figures of ``text`` that ``records`` holds neither as written nor rounded from."""
+    held = set(NUMBER.findall(records)) | set(DURATION.findall(records))
+    rounded = {f"{float(x):.{d}f}" for x in held if "." in x for d in range(len(x.split(".")[1]))}
+    return sorted(f for f in _figures(text) if f not in held and f not in rounded)
+
+
+def test_every_figure_the_readme_quotes_is_in_a_committed_record():
+    """A figure the README states must be one a record under reports/ holds, as written or
+    rounded from it (a README edited by hand drifts from its records otherwise)."""
+    records = "\n".join(
+        p.read_text(encoding="utf-8", errors="ignore")
+        for p in sorted((REPO / "reports").rglob("*"))
+        if p.is_file() and p.suffix in RECORD_SUFFIXES
+    )
+    text = README.read_text(encoding="utf-8")
+    assert _figures(text), "no figure found in README.md (did the pattern change?)"
+    missing = unrecorded(text, records)
+    assert not missing, f"README.md quotes figures no record under reports/ holds: {missing}"
+
+
+def test_the_figure_check_finds_what_no_record_holds():
+    text = "took 12 min 27 s, loss **0.407**, median 3.65 (`torch==2.13.0`)"
+    assert _figures(text) == {"12 min 27 s", "0.407", "3.65"}
+    assert unrecorded(text, "loss 0.40712, 3.6, ran 12 min 27 s") == ["3.65"]
