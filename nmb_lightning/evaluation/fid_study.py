@@ -13,6 +13,9 @@ study scores real frames:
 - on the zoo, ``real_transition``: the generator's exact walk→run (etc.) transition, real
   motion no method saw, against the same reference set built from the same clips.
 
+On the zoo each candidate is also scored for realism (:mod:`.realism`): how its joints move,
+window by window, against the character's takes in other zoo seeds and against its own clips.
+
 ``python -m nmb_lightning.evaluate ... fid_study=true`` adds the record ``fid_study`` and its
 table to ``metrics.md``.
 """
@@ -25,8 +28,10 @@ from collections import defaultdict
 import numpy as np
 
 from ..blending.subjects import character_data, subject_from_raw
+from ..metrics import flatten_positions
 from ..metrics import functional as F
-from ..motion import read_clip
+from ..motion import positions_from_features, read_clip
+from . import realism
 from .protocol import Evaluator
 
 REFERENCES = ("nla_euler", "gt")  # scored beside the evaluated method
@@ -55,12 +60,16 @@ def _scored(
 Codes = dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]]  # (method, ref, tgt) ->
 
 
+Motions = dict[str, tuple[np.ndarray, tuple[int, int]]]  # name -> (positions, transition)
+
+
 def _candidates(
     ev: Evaluator, ref, tgt, seed: int, method: str, made: Codes | None = None
-) -> tuple[dict[str, np.ndarray], np.ndarray]:
+) -> tuple[dict[str, np.ndarray], np.ndarray, Motions]:
     """The methods' transition codes of one pair and its reference set: taken from ``made``
-    (what the evaluation already scored, so nothing is generated twice), else run here."""
-    gen, refs = {}, None
+    (what the evaluation already scored, so nothing is generated twice), else run here; and
+    the metric positions of those run here, with their transitions."""
+    gen, refs, motions = {}, None, {}
     for m in (method, *REFERENCES):
         key = (m, ref.source, tgt.source)
         if made is not None and key in made:
@@ -68,7 +77,8 @@ def _candidates(
         else:
             rec = ev.run("in_skel", m, ref, tgt, seed=seed)
             gen[m], refs = rec["gen_codes"], rec["ref_codes"]
-    return gen, refs
+            motions[m] = (rec["motion"], tuple(rec["transition"]))
+    return gen, refs, motions
 
 
 def study_pairs(
@@ -82,39 +92,57 @@ def study_pairs(
     rows = []
     for k, (r, t) in enumerate(pairs):
         seed = ev.cfg.seed + k
-        gen, refs = _candidates(ev, ev.subject(r), ev.subject(t), seed, method, made)
+        gen, refs, _ = _candidates(ev, ev.subject(r), ev.subject(t), seed, method, made)
         rows.append({"ref": r, "tgt": t, "scores": _scored(gen, refs, np.random.default_rng(seed))})
     return rows
 
 
-def study_ground_truth(ev: Evaluator, method: str = "ours_ddim") -> list:
+def study_ground_truth(
+    ev: Evaluator, method: str = "ours_ddim", realism_seeds: tuple[int, ...] = realism.SEEDS
+) -> list:
     """On the zoo: each ground-truth blend entry's exact transition beside the candidates,
-    the pair being the entry's two whole clips."""
+    the pair being the entry's two whole clips; each also scored for realism against the
+    character's takes in the zoos of ``realism_seeds``."""
     from .groundtruth import ground_truth_index
 
     index_path = ground_truth_index(ev.cache)
     if index_path is None:
         return []
     raw = index_path.parent.parent
-    rows = []
+    rows, takes = [], {}
     for k, entry in enumerate(json.loads(index_path.read_text())["entries"]):
         if entry["kind"] != "blend" or entry["overlap"] != ev.cfg.overlap:
             continue
         data = character_data(ev.cache, entry["character"])
         ref = subject_from_raw(raw / entry["ref_clip"], data, raw)
         tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw)
-        gen, refs = _candidates(ev, ref, tgt, ev.cfg.seed + k, method)
+        gen, refs, motions = _candidates(ev, ref, tgt, ev.cfg.seed + k, method)
         width = len(gen["gt"])  # the transition's frames
         o = entry["zones"]["overlap_s"]  # the truth's own transition (its frames, not ref's)
-        _, truth = ref.extra["character"].process(read_clip(raw / entry["gt"]))
-        gen["real_transition"] = ev.codes(ref, truth.astype(np.float64))[o : o + width]
+        character = ref.extra["character"]
+        _, truth = character.process(read_clip(raw / entry["gt"]))
+        truth = truth.astype(np.float64)
+        gen["real_transition"] = ev.codes(ref, truth)[o : o + width]
+        names = data.record.joint_names
+        motions["real_transition"] = (
+            flatten_positions(positions_from_features(truth), names),
+            (o, o + width),
+        )
+        scored = _scored(gen, refs, np.random.default_rng(k))
+        if entry["character"] not in takes:
+            takes[entry["character"]] = realism.zoo_reference(raw, character, names, realism_seeds)
+        held_out = takes[entry["character"]]
+        own_clips = list(ev.character(entry["character"]).clips.values())
+        for reference, key in ((held_out, "realism"), (own_clips, "realism_clips")):
+            for name, value in realism.scores(motions, reference).items():
+                scored[name][key] = value
         rows.append(
             {
                 "ref": entry["ref_clip"],
                 "tgt": entry["tgt_clip"],
                 "gt": entry["gt"],
-                "scores": _scored(gen, refs, np.random.default_rng(k)),
-            }
+                "scores": scored,
+            }  # noqa: E501
         )
     return rows
 
@@ -124,39 +152,55 @@ def fid_study(
     pairs: list[tuple[str, str]],
     method: str = "ours_ddim",
     made: Codes | None = None,
+    realism_seeds: tuple[int, ...] = realism.SEEDS,
 ) -> dict:
     """The record: per-row scores and, per block, each candidate's means over its rows;
     ``made``: the codes the evaluation kept (``evaluate_pairs(codes=)``)."""
     blocks = {"pairs": study_pairs(ev, pairs, method, made)}
-    zoo = study_ground_truth(ev, method)
+    zoo = study_ground_truth(ev, method, realism_seeds)
     if zoo:
         blocks["zoo_ground_truth"] = zoo
     return {
         "method": method,
+        "realism": {"window": realism.WINDOW, "reference_seeds": list(realism_seeds)},
         **{name: {"rows": rows, "summary": _summary(rows)} for name, rows in blocks.items()},
     }
 
 
+SCORES = ("fid", "realism", "realism_clips")  # ranked per row, lowest first
+
+
 def _summary(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Per candidate: each score's mean over the rows that have it, its mean rank among the
+    row's candidates (1 = lowest) and the rows it ranks first in (FID's as ``rank``,
+    ``first``; the realism scores' as ``<score>_rank``, ``<score>_first``)."""
     vals: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    ranks: dict[str, list[int]] = defaultdict(list)
+    ranks: dict[str, dict[str, list[int]]] = defaultdict(lambda: defaultdict(list))
     for row in rows:
-        order = sorted(row["scores"], key=lambda c: row["scores"][c]["fid"])
+        for score in SCORES:
+            have = [c for c, v in row["scores"].items() if score in v]
+            order = sorted(have, key=lambda c: row["scores"][c][score])
+            for c in have:
+                ranks[c][score].append(order.index(c) + 1)
         for c, v in row["scores"].items():
-            vals[c]["fid"].append(v["fid"])
-            vals[c]["mean_term"].append(v["mean_term"])
-            ranks[c].append(order.index(c) + 1)
-    return {
-        c: {
+            for key, x in v.items():
+                vals[c][key].append(x)
+    out = {}
+    for c, v in vals.items():
+        out[c] = {
             "fid": float(np.mean(v["fid"])),
             "mean_term": float(np.mean(v["mean_term"])),
             "mean_term_share": float(np.mean(v["mean_term"]) / np.mean(v["fid"])),
-            "rank": float(np.mean(ranks[c])),
-            "first": int(sum(r == 1 for r in ranks[c])),
+            "rank": float(np.mean(ranks[c]["fid"])),
+            "first": int(sum(r == 1 for r in ranks[c]["fid"])),
             "n": len(v["fid"]),
         }
-        for c, v in vals.items()
-    }
+        for score in SCORES[1:]:
+            if v.get(score):
+                out[c][score] = float(np.mean(v[score]))
+                out[c][f"{score}_rank"] = float(np.mean(ranks[c][score]))
+                out[c][f"{score}_first"] = int(sum(r == 1 for r in ranks[c][score]))
+    return out
 
 
 LABELS = {
@@ -196,4 +240,22 @@ def table(study: dict) -> str:
                 f"{100 * v['mean_term_share']:.0f} % | {v['rank']:.1f} | {v['first']}/{v['n']} |"
             )
         out.append("")
+        scored = [c for c in summ if "realism" in summ[c]]
+        if scored:
+            out += [
+                f"Realism, the same {n} blends (windows of {realism.WINDOW} frames; lower is "
+                "closer to real motion; `docs/manual/evaluation.md`):",
+                "",
+                "| candidate | realism against other takes ↓ | mean rank | rows ranked first | "
+                "against the character's own clips ↓ | mean rank | rows ranked first |",
+                "|---|---|---|---|---|---|---|",
+            ]
+            for c in sorted(scored, key=lambda c: summ[c]["realism"]):
+                v = summ[c]
+                out.append(
+                    f"| {LABELS.get(c, c)} | {v['realism']:.3f} | {v['realism_rank']:.1f} | "
+                    f"{v['realism_first']}/{v['n']} | {v['realism_clips']:.3f} | "
+                    f"{v['realism_clips_rank']:.1f} | {v['realism_clips_first']}/{v['n']} |"
+                )
+            out.append("")
     return "\n".join(out).rstrip()

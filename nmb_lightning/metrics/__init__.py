@@ -1,7 +1,8 @@
-"""Evaluation metrics of the paper (spec F): FID, Proximity, Jerk ratio, IntraDivDiff."""
+"""Evaluation metrics of the paper (spec F): FID, Proximity, Jerk ratio, IntraDivDiff; and a
+realism score beside them (``realism``: how real motion moves, window by window)."""
 
 from .classes import FID, IntraDivDiff, JerkRatio, Proximity
-from .functional import fid, gt_intra_div, intra_div, jerk, patched_nn, proximity
+from .functional import fid, gt_intra_div, intra_div, jerk, patched_nn, proximity, realism
 from .inputs import flatten_positions, metric_positions
 
 __all__ = [
@@ -17,4 +18,5 @@ __all__ = [
     "metric_positions",
     "patched_nn",
     "proximity",
+    "realism",
 ]

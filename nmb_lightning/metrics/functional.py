@@ -165,3 +165,41 @@ __all__ = [
     "patched_nn",
     "proximity",
 ]
+
+
+def window_descriptors(x: np.ndarray, window: int) -> list[np.ndarray]:
+    """Every ``window``-frame window of a (T, D) motion as two flattened blocks: its
+    frame-to-frame steps and the steps' changes, (N, ·) each: how the pose moves, whatever
+    the pose."""
+    x = np.asarray(x, dtype=np.float64)
+    n = len(x) - window + 1
+    if n < 1:
+        raise ValueError(f"a motion of {len(x)} frames has no {window}-frame window")
+    win = np.swapaxes(np.lib.stride_tricks.sliding_window_view(x, window, axis=0), 1, 2)
+    return [b.reshape(n, -1) for b in (np.diff(win, axis=1), np.diff(win, n=2, axis=1))]
+
+
+def realism(candidate: np.ndarray, reference: list[np.ndarray], window: int = 8) -> float:
+    """Mean distance from each ``window``-frame window of a (T, D) motion to the nearest
+    window of the real ``reference`` clips (not in the paper; ``docs/manual/evaluation.md``).
+
+    A window is how its joints move (frame-to-frame steps and their changes), each block
+    divided by its RMS over the reference's windows so speed and smoothness weigh alike. It
+    asks whether every moment of the motion moves as some moment of real motion does, not
+    whether the motion covers the reference (FID's question); 0 for a copy of reference
+    frames. Poses are left out: a transition's poses lie between its clips', where no other
+    take's poses are, and with them the zoo's real transitions ranked last
+    (``reports/evaluation/realism/``).
+    """
+    import torch
+
+    ref = [window_descriptors(c, window) for c in reference if len(c) >= window]
+    if not ref:
+        raise ValueError(f"no reference clip has {window} frames")
+    blocks = [np.concatenate([r[i] for r in ref]) for i in range(2)]
+    scales = [float(np.sqrt((b**2).mean())) or 1.0 for b in blocks]
+    db = np.concatenate([b / s for b, s in zip(blocks, scales, strict=True)], axis=1)
+    query = window_descriptors(candidate, window)
+    q = np.concatenate([b / s for b, s in zip(query, scales, strict=True)], axis=1)
+    dist = torch.cdist(torch.from_numpy(q), torch.from_numpy(db))
+    return float(dist.min(dim=1).values.mean())

@@ -30,7 +30,7 @@ def test_the_study_scores_real_frames_beside_the_methods(tiny_model):
     cache = tiny_model.open_cache(required=True)
     ev = Evaluator(make_engine(tiny_model), cache, EvalConfig(steps=2))
     pairs = [("Wolf/Wolf___Walk_0", "Wolf/Wolf___Run_0")]
-    study = fid_study(ev, pairs)
+    study = fid_study(ev, pairs, realism_seeds=(1,))
     (row,) = study["pairs"]["rows"]
     assert set(row["scores"]) == {"ours_ddim", "nla_euler", "gt", *REAL[:2]}
     # target_opening is the reference set's own first frames: its mean term by hand
@@ -50,5 +50,15 @@ def test_the_study_scores_real_frames_beside_the_methods(tiny_model):
         summ = study[block]["summary"]
         assert sum(v["first"] for v in summ.values()) == len(study[block]["rows"])
         assert all(v["n"] == len(study[block]["rows"]) for v in summ.values())
+    # realism beside FID on the zoo, against other seeds' takes and against the own clips:
+    # the methods' and the real transition's, each ranked within its row
+    scored = {"ours_ddim", "nla_euler", "gt", "real_transition"}
+    for r in zoo["rows"]:
+        have = {c for c, v in r["scores"].items() if "realism" in v}
+        assert have == scored and all(r["scores"][c]["realism_clips"] >= 0 for c in have)
+    summ = zoo["summary"]
+    assert sum(summ[c]["realism_first"] for c in scored) == len(zoo["rows"])
+    assert sum(summ[c]["realism_rank"] for c in scored) == pytest.approx(1 + 2 + 3 + 4)
     text = table(study)
-    assert text.count("| real: ") == 2 + 3  # two real rows per pair block, three on the zoo
+    assert text.count("| real: ") == 2 + 3 + 1  # two real rows per pair block, three on the
+    # zoo, and the zoo's real transition in the realism table
