@@ -241,9 +241,10 @@ def table(study: dict) -> str:
             )
         out.append("")
         scored = [c for c in summ if "realism" in summ[c]]
+        window = study.get("realism", {}).get("window", realism.WINDOW)  # the record's own
         if scored:
             out += [
-                f"Realism, the same {n} blends (windows of {realism.WINDOW} frames; lower is "
+                f"Realism, the same {n} blends (windows of {window} frames; lower is "
                 "closer to real motion; `docs/manual/evaluation.md`):",
                 "",
                 "| candidate | realism against other takes ↓ | mean rank | rows ranked first | "
