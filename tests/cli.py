@@ -27,11 +27,13 @@ import io
 import logging
 import multiprocessing
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+import weakref
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +66,7 @@ def _context():
         saved = dict(os.environ)
         if lib:
             os.environ.update(allocator.preload_env(lib, saved))
+            os.environ["_NMB_TEST_SERVER_PRELOAD"] = lib
         try:
             from multiprocessing import forkserver
 
@@ -75,13 +78,21 @@ def _context():
     return _ctx
 
 
-def forkable(cmd: list[str]) -> bool:
+# read when a process starts or imports, so a command given other values runs as a real one
+_AT_START = ("NMB_ALLOCATOR", "LD_PRELOAD", "MALLOC_CONF", "MKL_NUM_THREADS", "PYTHONPATH")
+
+
+def forkable(cmd: list[str], env: dict | None = None) -> bool:
+    """A ``python -m nmb_lightning...``/``tests...`` command line whose start-up settings are
+    the server's (``NMB_TEST_FORK=0``: none is)."""
+    env = os.environ if env is None else env
     return (
         os.environ.get("NMB_TEST_FORK", "1") != "0"
         and len(cmd) >= 3
         and cmd[0] == sys.executable
         and cmd[1] == "-m"
         and cmd[2].startswith(_FORKABLE)
+        and all(env.get(k) == os.environ.get(k) for k in _AT_START)
     )
 
 
@@ -92,9 +103,19 @@ def _child(argv, env, cwd, out, err, new_session, preexec) -> None:
 
     if new_session:
         os.setsid()
+    lib = os.environ.get("_NMB_TEST_SERVER_PRELOAD")  # the server's own environment
     os.environ.clear()
     os.environ.update(env)
+    if lib:  # what the command's own subprocesses inherit from a re-executed CLI
+        from nmb_lightning.utils import allocator
+
+        os.environ.update(allocator.preload_env(lib, dict(os.environ)))
+    if os.environ.get("OMP_NUM_THREADS", "").isdigit():  # torch reads it once, at start
+        import torch
+
+        torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
     os.chdir(cwd)
+    sys.path.insert(0, cwd)  # as ``python -m`` puts its working directory first
     for stream in (sys.stdout, sys.stderr):  # kept: handlers made at import hold them
         stream.flush()
     os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
@@ -171,7 +192,11 @@ class _Tail(io.TextIOBase):
 
     def __init__(self, path: str, proc: Popen):
         self._f = open(path, encoding="utf-8", errors="replace", newline=None)
-        self._proc = proc
+        self._proc = weakref.ref(proc)  # the process's finalizer closes this file
+
+    def _ended(self) -> bool:
+        proc = self._proc()
+        return proc is None or proc.poll() is not None
 
     def readable(self) -> bool:
         return True
@@ -180,7 +205,7 @@ class _Tail(io.TextIOBase):
         line = ""
         while True:
             line += self._f.readline()
-            if line.endswith("\n") or (self._proc.poll() is not None and not self._more()):
+            if line.endswith("\n") or (self._ended() and not self._more()):
                 return line
             if not self._more():
                 time.sleep(0.05)
@@ -192,7 +217,8 @@ class _Tail(io.TextIOBase):
         return bool(chunk)
 
     def read(self, size: int = -1) -> str:
-        self._proc.wait()
+        while not self._ended():
+            time.sleep(0.05)
         return self._f.read()
 
     def __iter__(self):
@@ -208,12 +234,18 @@ class _Tail(io.TextIOBase):
         self._f.close()
 
 
+def _cleanup(tails: list, folder: str) -> None:
+    for t in tails:
+        t.close()
+    shutil.rmtree(folder, ignore_errors=True)
+
+
 class Popen:
     """``subprocess.Popen`` for forkable command lines (else the real one is returned):
     ``stdout``/``stderr`` may be PIPE, DEVNULL, STDOUT (stderr) or None (inherited)."""
 
     def __new__(cls, cmd, *args, fork: bool = True, **kw):
-        if not (fork and forkable(list(map(str, cmd)))) or args:
+        if not (fork and forkable(list(map(str, cmd)), kw.get("env"))) or args:
             return subprocess.Popen(cmd, *args, **kw)
         return super().__new__(cls)
 
@@ -233,6 +265,9 @@ class Popen:
     ):
         if unused:
             raise TypeError(f"tests.cli.Popen does not support {sorted(unused)}")
+        for name, how in (("stdout", stdout), ("stderr", stderr)):
+            if how not in (None, PIPE, DEVNULL) and not (name == "stderr" and how == STDOUT):
+                raise TypeError(f"tests.cli.Popen: {name}={how!r} is not supported (fork=False)")
         self.args = list(map(str, cmd))
         self._dir = tempfile.mkdtemp(prefix="cli-")
         self._text = text
@@ -264,6 +299,16 @@ class Popen:
         self.stdout = _Tail(paths["out"], self) if stdout == PIPE else None
         self.stderr = _Tail(paths["err"], self) if stderr == PIPE else None
         self._paths = paths
+        tails = [t for t in (self.stdout, self.stderr) if t is not None]
+        weakref.finalize(self, _cleanup, tails, self._dir)  # files closed, folder removed
+
+    def __enter__(self) -> Popen:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.poll() is None:
+            self.kill()
+        self.wait()
 
     def poll(self) -> int | None:
         if self.returncode is None and self._proc.exitcode is not None:
@@ -277,6 +322,8 @@ class Popen:
         return self.returncode
 
     def communicate(self, input=None, timeout: float | None = None):
+        if input is not None:
+            raise TypeError("tests.cli.Popen: the command's stdin is /dev/null (fork=False)")
         self.wait(timeout)
         out, err = (s.read() if s is not None else None for s in (self.stdout, self.stderr))
         if not self._text:
@@ -306,7 +353,7 @@ def run(
 ) -> subprocess.CompletedProcess:
     """``subprocess.run`` for the tests: a forkable command line runs forked (module doc)."""
     cmd = list(map(str, cmd))
-    if not (fork and forkable(cmd)) or input is not None:
+    if not (fork and forkable(cmd, kw.get("env"))) or input is not None:
         return subprocess.run(
             cmd, capture_output=capture_output, timeout=timeout, check=check, input=input, **kw
         )

@@ -35,9 +35,12 @@ def test_a_forked_command_sees_and_ends_as_a_real_one(tmp_path, args, code):
     assert ("at exit" in forked.stdout) == (args[0] == "atexit")
 
 
-def test_a_forked_command_is_forked_and_its_pipe_reads_as_it_writes(tmp_path):
+def test_a_forked_command_is_forked_and_its_pipe_reads_as_it_writes(tmp_path, monkeypatch):
+    monkeypatch.setenv("NMB_TEST_FORK", "1")  # this test is about the forked path
     assert cli.forkable([sys.executable, "-m", "nmb_lightning.train"])
     assert not cli.forkable([sys.executable, "-m", "pip"])
+    other_allocator = {**os.environ, "NMB_ALLOCATOR": "system"}
+    assert not cli.forkable([sys.executable, "-m", "nmb_lightning.train"], other_allocator)
     proc = cli.Popen(
         [sys.executable, "-m", "tests.probe_cmd", "slow"],
         cwd=REPO,

@@ -28,9 +28,8 @@ from collections import defaultdict
 import numpy as np
 
 from ..blending.subjects import character_data, subject_from_raw
-from ..metrics import flatten_positions
 from ..metrics import functional as F
-from ..motion import positions_from_features, read_clip
+from ..motion import read_clip
 from . import realism
 from .protocol import Evaluator
 
@@ -77,7 +76,7 @@ def _candidates(
         else:
             rec = ev.run("in_skel", m, ref, tgt, seed=seed)
             gen[m], refs = rec["gen_codes"], rec["ref_codes"]
-            motions[m] = (rec["motion"], tuple(rec["transition"]))
+            motions[m] = (rec["features"], tuple(rec["transition"]))
     return gen, refs, motions
 
 
@@ -98,17 +97,19 @@ def study_pairs(
 
 
 def study_ground_truth(
-    ev: Evaluator, method: str = "ours_ddim", realism_seeds: tuple[int, ...] = realism.SEEDS
-) -> list:
+    ev: Evaluator, method: str = "ours_ddim", realism_seeds: tuple[int, ...] | None = None
+) -> tuple[list, tuple[int, ...]]:
     """On the zoo: each ground-truth blend entry's exact transition beside the candidates,
     the pair being the entry's two whole clips; each also scored for realism against the
-    character's takes in the zoos of ``realism_seeds``."""
+    character's takes in the zoos of ``realism_seeds`` (default: three seeds not the zoo's own);
+    returns the rows and those seeds."""
     from .groundtruth import ground_truth_index
 
     index_path = ground_truth_index(ev.cache)
     if index_path is None:
-        return []
+        return [], ()
     raw = index_path.parent.parent
+    seeds = realism.reference_seeds(raw) if realism_seeds is None else tuple(realism_seeds)
     rows, takes = [], {}
     for k, entry in enumerate(json.loads(index_path.read_text())["entries"]):
         if entry["kind"] != "blend" or entry["overlap"] != ev.cfg.overlap:
@@ -124,13 +125,11 @@ def study_ground_truth(
         truth = truth.astype(np.float64)
         gen["real_transition"] = ev.codes(ref, truth)[o : o + width]
         names = data.record.joint_names
-        motions["real_transition"] = (
-            flatten_positions(positions_from_features(truth), names),
-            (o, o + width),
-        )
+        motions["real_transition"] = (truth, (o, o + width))
+        motions = {c: (realism.positions(f, names), span) for c, (f, span) in motions.items()}
         scored = _scored(gen, refs, np.random.default_rng(k))
         if entry["character"] not in takes:
-            takes[entry["character"]] = realism.zoo_reference(raw, character, names, realism_seeds)
+            takes[entry["character"]] = realism.zoo_reference(raw, character, names, seeds)
         held_out = takes[entry["character"]]
         own_clips = list(ev.character(entry["character"]).clips.values())
         for reference, key in ((held_out, "realism"), (own_clips, "realism_clips")):
@@ -142,9 +141,9 @@ def study_ground_truth(
                 "tgt": entry["tgt_clip"],
                 "gt": entry["gt"],
                 "scores": scored,
-            }  # noqa: E501
+            }
         )
-    return rows
+    return rows, seeds
 
 
 def fid_study(
@@ -152,17 +151,17 @@ def fid_study(
     pairs: list[tuple[str, str]],
     method: str = "ours_ddim",
     made: Codes | None = None,
-    realism_seeds: tuple[int, ...] = realism.SEEDS,
+    realism_seeds: tuple[int, ...] | None = None,
 ) -> dict:
     """The record: per-row scores and, per block, each candidate's means over its rows;
     ``made``: the codes the evaluation kept (``evaluate_pairs(codes=)``)."""
     blocks = {"pairs": study_pairs(ev, pairs, method, made)}
-    zoo = study_ground_truth(ev, method, realism_seeds)
+    zoo, seeds = study_ground_truth(ev, method, realism_seeds)
     if zoo:
         blocks["zoo_ground_truth"] = zoo
     return {
         "method": method,
-        "realism": {"window": realism.WINDOW, "reference_seeds": list(realism_seeds)},
+        "realism": {"window": realism.WINDOW, "reference_seeds": list(seeds)},
         **{name: {"rows": rows, "summary": _summary(rows)} for name, rows in blocks.items()},
     }
 
@@ -255,8 +254,9 @@ def table(study: dict) -> str:
                 v = summ[c]
                 out.append(
                     f"| {LABELS.get(c, c)} | {v['realism']:.3f} | {v['realism_rank']:.1f} | "
-                    f"{v['realism_first']}/{v['n']} | {v['realism_clips']:.3f} | "
-                    f"{v['realism_clips_rank']:.1f} | {v['realism_clips_first']}/{v['n']} |"
+                    f"{v['realism_first']}/{v['n']} | {v.get('realism_clips', float('nan')):.3f} | "
+                    f"{v.get('realism_clips_rank', float('nan')):.1f} | "
+                    f"{v.get('realism_clips_first', 0)}/{v['n']} |"
                 )
             out.append("")
     return "\n".join(out).rstrip()

@@ -268,7 +268,7 @@ class Evaluator:
             "character": ref.character.name,
             "transition": [s, e],
             "samples": [o[0][s:e] for o in outputs],
-            "motion": outputs[0][0],  # the first sample's metric positions, every frame
+            "features": outputs[0][1],  # the first sample's features, every frame
             "gen_codes": gen_codes,
             "ref_codes": ref_codes,
             "seconds": time.perf_counter() - t0,

@@ -11,11 +11,13 @@ transition passes through gaits no clip holds), so a clips-only reference ranks 
 below them. The reference here is therefore the character's real motion of *other* takes:
 the same characters generated with other zoo seeds (other cadences and sways, other clip
 lengths), their clips and their real transitions. The candidates' own seed is never in it,
-so the zoo's exact transition of the evaluated pair is held-out real motion.
+so the zoo's exact transition of the evaluated pair is real motion of another take than any
+in the reference (the same kind of transition, a different performance of it).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -23,29 +25,53 @@ import numpy as np
 from ..metrics import flatten_positions
 from ..metrics import functional as F
 from ..motion import positions_from_features, read_clip
-from ..zoo.folder import ensure_zoo
 
-SEEDS = (1, 2, 3)  # the held-out takes' zoo seeds (the evaluated zoo is seed 0)
 WINDOW = 8  # frames of a window: about a quarter of a gait cycle at 30 fps
 
 
+def reference_seeds(raw: Path, n: int = 3) -> tuple[int, int, int]:
+    """The first ``n`` zoo seeds from 1 up that are not ``raw``'s own (its ``zoo.json``)."""
+    own = json.loads((Path(raw) / "zoo.json").read_text()).get("seed", 0)
+    return tuple(k for k in range(1, n + 2) if k != own)[:n]
+
+
+def other_takes(raw: Path, seed: int) -> Path:
+    """Zoo ``raw`` generated again with ``seed`` (its ``frames_scale`` kept), beside it under
+    ``<raw>.takes/``; generated once, atomically."""
+    from ..utils.fs import atomic_dir
+    from ..zoo.generate import generate_zoo
+
+    raw = Path(raw)
+    scale = json.loads((raw / "zoo.json").read_text()).get("frames_scale", 1.0)
+    target = raw.parent / f"{raw.name}.takes" / f"seed_{seed}"
+    if not (target / "zoo.json").is_file():
+        with atomic_dir(target) as tmp:
+            generate_zoo(tmp, seed=seed, frames_scale=scale)
+    return target
+
+
 def zoo_reference(
-    raw: Path, character, names: list[str], seeds: tuple[int, ...] = SEEDS
+    raw: Path, character, names: list[str], seeds: tuple[int, ...] | None = None
 ) -> list[np.ndarray]:
     """The real motion of ``character`` (a :class:`~..motion.Character` of zoo ``raw``'s
-    characters, its joints ``names``) in other zoo seeds: its clips and its ground-truth
-    transitions there, processed as its own clips are, as metric positions. The seeds' zoos
-    are generated beside ``raw`` on first use."""
+    characters, its joints ``names``) in other zoo seeds (default :func:`reference_seeds`:
+    never ``raw``'s own): its clips and its ground-truth transitions there, processed as
+    its own clips are, as metric positions from their features."""
     out = []
-    for seed in seeds:
-        other = ensure_zoo(Path(raw).parent.parent, seed)
+    for seed in reference_seeds(raw) if seeds is None else seeds:
+        other = other_takes(raw, seed)
         files = sorted((other / character.name).glob("__*.bvh"))
         files += sorted((other / "ground_truth" / "blend").glob(f"{character.name}__*.bvh"))
         for path in files:
             _, feats = character.process(read_clip(path))
-            pos = positions_from_features(feats.astype(np.float64))
-            out.append(flatten_positions(pos, names))
+            out.append(positions(feats, names))
     return out
+
+
+def positions(features: np.ndarray, names: list[str]) -> np.ndarray:
+    """Metric positions (T, D) decoded from features: one pipeline for every candidate and
+    reference, whatever the evaluation's ``metric_source``."""
+    return flatten_positions(positions_from_features(np.asarray(features, np.float64)), names)
 
 
 def around(motion: np.ndarray, transition: tuple[int, int], window: int = WINDOW) -> np.ndarray:

@@ -164,6 +164,8 @@ __all__ = [
     "joint_errors",
     "patched_nn",
     "proximity",
+    "realism",
+    "window_descriptors",
 ]
 
 
@@ -187,7 +189,8 @@ def realism(candidate: np.ndarray, reference: list[np.ndarray], window: int = 8)
     divided by its RMS over the reference's windows so speed and smoothness weigh alike. It
     asks whether every moment of the motion moves as some moment of real motion does, not
     whether the motion covers the reference (FID's question); 0 for a copy of reference
-    frames. Poses are left out: a transition's poses lie between its clips', where no other
+    frames; the distance is per coordinate, so characters of different joint counts compare.
+    Poses are left out: a transition's poses lie between its clips', where no other
     take's poses are, and with them the zoo's real transitions ranked last
     (``reports/evaluation/realism/``).
     """
@@ -202,4 +205,5 @@ def realism(candidate: np.ndarray, reference: list[np.ndarray], window: int = 8)
     query = window_descriptors(candidate, window)
     q = np.concatenate([b / s for b, s in zip(query, scales, strict=True)], axis=1)
     dist = torch.cdist(torch.from_numpy(q), torch.from_numpy(db))
-    return float(dist.min(dim=1).values.mean())
+    # per coordinate (RMS over the window's numbers): skeletons of more joints are not farther
+    return float(dist.min(dim=1).values.mean()) / np.sqrt(q.shape[1])

@@ -30,13 +30,14 @@ def shared(cond: dict, name: str, like: torch.Tensor, build) -> torch.Tensor:
     """``build()`` once per ``cond`` dict (one batch), reused by every layer and sampling step.
 
     Keyed by dtype, device and inference mode (a tensor made under ``inference_mode`` cannot
-    be saved for a later backward); the masks and codes carry no gradient.
+    be saved for a later backward), or "compiled" inside ``torch.compile``; the masks and
+    codes carry no gradient.
     """
     store = cond.setdefault(SHARED, {})
-    # torch.compile cannot trace the inference-mode query (a graph break in every layer):
-    # inside a compiled region the key leaves the mode out
-    compiling = torch.compiler.is_compiling()
-    key = (name, like.dtype, like.device, not compiling and torch.is_inference_mode_enabled())
+    # torch.compile cannot trace the inference-mode query (a graph break in every layer): a
+    # compiled region's entries have a key of their own, never shared with eager ones
+    mode = "compiled" if torch.compiler.is_compiling() else torch.is_inference_mode_enabled()
+    key = (name, like.dtype, like.device, mode)
     if key not in store:
         store[key] = build()
     return store[key]

@@ -56,6 +56,9 @@ def test_the_study_scores_real_frames_beside_the_methods(tiny_model):
     for r in zoo["rows"]:
         have = {c for c, v in r["scores"].items() if "realism" in v}
         assert have == scored and all(r["scores"][c]["realism_clips"] >= 0 for c in have)
+        # the hard cut's seam moves as no real motion does; the real transition is real
+        assert r["scores"]["real_transition"]["realism"] < r["scores"]["gt"]["realism"], r
+    assert study["realism"]["reference_seeds"] == [1]
     summ = zoo["summary"]
     assert sum(summ[c]["realism_first"] for c in scored) == len(zoo["rows"])
     assert sum(summ[c]["realism_rank"] for c in scored) == pytest.approx(1 + 2 + 3 + 4)
