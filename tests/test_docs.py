@@ -120,18 +120,32 @@ def unrecorded(text: str, records: str) -> list[str]:
     return sorted(f for f in _figures(text) if f not in held and f not in rounded)
 
 
-def test_every_figure_the_readme_quotes_is_in_a_committed_record():
-    """A figure the README states must be one a record under reports/ holds, as written or
-    rounded from it (a README edited by hand drifts from its records otherwise)."""
-    records = "\n".join(
-        p.read_text(encoding="utf-8", errors="ignore")
-        for p in sorted((REPO / "reports").rglob("*"))
-        if p.is_file() and p.suffix in RECORD_SUFFIXES
-    )
-    text = README.read_text(encoding="utf-8")
+def linked_records(paragraph: str) -> str:
+    """The text of the records a README paragraph links under reports/: each linked file (a
+    folder: its README.md), whose own tables the committed-report tests rebuild from their
+    records."""
+    texts = []
+    for target in LINK.findall(paragraph):
+        path = README.parent / target.split("#", 1)[0]
+        if path.is_dir():
+            path = path / "README.md"
+        if target.startswith("reports/") and path.is_file() and path.suffix in RECORD_SUFFIXES:
+            texts.append(path.read_text(encoding="utf-8", errors="ignore"))
+    return "\n".join(texts)
+
+
+def test_every_figure_the_readme_quotes_is_in_a_record_it_links():
+    """A figure the README states must be one that a record its paragraph links holds, as
+    written or rounded from it (a README edited by hand drifts from its records otherwise)."""
+    text = re.sub(r"```.*?```", "", README.read_text(encoding="utf-8"), flags=re.S)
     assert _figures(text), "no figure found in README.md (did the pattern change?)"
-    missing = unrecorded(text, records)
-    assert not missing, f"README.md quotes figures no record under reports/ holds: {missing}"
+    missing = {}
+    for paragraph in re.split(r"\n\s*\n", text):
+        if _figures(paragraph):
+            missing.update(
+                dict.fromkeys(unrecorded(paragraph, linked_records(paragraph)), paragraph[:60])
+            )
+    assert not missing, f"README.md figures no record its paragraph links holds: {missing}"
 
 
 def test_the_figure_check_finds_what_no_record_holds():
