@@ -28,6 +28,7 @@ from collections import defaultdict
 import numpy as np
 
 from ..blending.subjects import character_data, subject_from_raw
+from ..metrics import feature_positions
 from ..metrics import functional as F
 from ..motion import read_clip
 from . import realism
@@ -126,7 +127,7 @@ def study_ground_truth(
         gen["real_transition"] = ev.codes(ref, truth)[o : o + width]
         names = data.record.joint_names
         motions["real_transition"] = (truth, (o, o + width))
-        motions = {c: (realism.positions(f, names), span) for c, (f, span) in motions.items()}
+        motions = {c: (feature_positions(f, names), span) for c, (f, span) in motions.items()}
         scored = _scored(gen, refs, np.random.default_rng(k))
         if entry["character"] not in takes:
             takes[entry["character"]] = realism.zoo_reference(raw, character, names, seeds)
@@ -212,8 +213,14 @@ LABELS = {
 }
 
 
+def _md(title: str, header: list[str], rows: list[str]) -> list[str]:
+    """A titled markdown table's lines (``rows`` already joined), a blank line after it."""
+    return [title, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header), *rows, ""]
+
+
 def table(study: dict) -> str:
-    """The study's tables (one per block), candidates by mean FID."""
+    """The study's tables (one per block, candidates by mean FID; on the zoo also their
+    realism, by its mean)."""
     out = []
     for name in ("pairs", "zoo_ground_truth"):
         if name not in study:
@@ -225,38 +232,44 @@ def table(study: dict) -> str:
             if name == "pairs"
             else f"FID study, {n} zoo ground-truth blends (their two whole clips)"
         )
-        out += [
+        out += _md(
             title + ":",
-            "",
-            "| candidate | FID ↓ | mean term ‖μ_gen − μ_ref‖² | its share of FID | mean rank "
-            "(1 = lowest FID) | rows ranked first |",
-            "|---|---|---|---|---|---|",
-        ]
-        for c in sorted(summ, key=lambda c: summ[c]["fid"]):
-            v = summ[c]
-            out.append(
+            [
+                "candidate",
+                "FID ↓",
+                "mean term ‖μ_gen − μ_ref‖²",
+                "its share of FID",
+                "mean rank (1 = lowest FID)",
+                "rows ranked first",
+            ],
+            [
                 f"| {LABELS.get(c, c)} | {v['fid']:.2f} | {v['mean_term']:.2f} | "
                 f"{100 * v['mean_term_share']:.0f} % | {v['rank']:.1f} | {v['first']}/{v['n']} |"
-            )
-        out.append("")
-        scored = [c for c in summ if "realism" in summ[c]]
+                for c, v in sorted(summ.items(), key=lambda cv: cv[1]["fid"])
+            ],
+        )
+        scored = {c: v for c, v in summ.items() if "realism" in v}
         window = study.get("realism", {}).get("window", realism.WINDOW)  # the record's own
         if scored:
-            out += [
+            out += _md(
                 f"Realism, the same {n} blends (windows of {window} frames; lower is "
                 "closer to real motion; `docs/manual/evaluation.md`):",
-                "",
-                "| candidate | realism against other takes ↓ | mean rank | rows ranked first | "
-                "against the character's own clips ↓ | mean rank | rows ranked first |",
-                "|---|---|---|---|---|---|---|",
-            ]
-            for c in sorted(scored, key=lambda c: summ[c]["realism"]):
-                v = summ[c]
-                out.append(
+                [
+                    "candidate",
+                    "realism against other takes ↓",
+                    "mean rank",
+                    "rows ranked first",
+                    "against the character's own clips ↓",
+                    "mean rank",
+                    "rows ranked first",
+                ],
+                [
                     f"| {LABELS.get(c, c)} | {v['realism']:.3f} | {v['realism_rank']:.1f} | "
-                    f"{v['realism_first']}/{v['n']} | {v.get('realism_clips', float('nan')):.3f} | "
+                    f"{v['realism_first']}/{v['n']} | "
+                    f"{v.get('realism_clips', float('nan')):.3f} | "
                     f"{v.get('realism_clips_rank', float('nan')):.1f} | "
                     f"{v.get('realism_clips_first', 0)}/{v['n']} |"
-                )
-            out.append("")
+                    for c, v in sorted(scored.items(), key=lambda cv: cv[1]["realism"])
+                ],
+            )
     return "\n".join(out).rstrip()

@@ -15,7 +15,7 @@ from ..blending.schedules import Schedule
 from ..blending.subjects import CharacterConditions, Subject, cached_subject, character_data
 from ..blending.timeline import Timeline
 from ..data.cache import MotionCache
-from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, flatten_positions
+from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, feature_positions, flatten_positions
 from ..metrics import functional as F
 from ..motion import positions_from_features
 from ..motion.reconstruct import positions_of
@@ -105,10 +105,7 @@ class Evaluator:
             data = character_data(self.cache, name)
             names = data.record.joint_names
             clips = {
-                c.stem: flatten_positions(
-                    positions_from_features(self.cache.load_clip(name, c.stem).astype(np.float64)),
-                    names,
-                )
+                c.stem: feature_positions(self.cache.load_clip(name, c.stem), names)
                 for c in data.record.clips
                 if c.n_frames > MIN_GT
             }
@@ -215,7 +212,7 @@ class Evaluator:
             # a hard cut at the transition's start: its window is the target's real opening,
             # with real motion on both sides for the encoder's temporal window
             feats = np.concatenate([ref.features[:s], tgt.features[: tl.n_out - s]])
-            outputs.append((flatten_positions(positions_from_features(feats), names), feats))
+            outputs.append((feature_positions(feats, names), feats))
         elif method == "m2m":
             if setting != "retarget":
                 raise ValueError("m2m is a retargeting baseline: it runs in the retarget setting")

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..metrics import flatten_positions
+from ..metrics import feature_positions
 from ..metrics import functional as F
-from ..motion import positions_from_features, read_clip
+from ..motion import read_clip
 
 WINDOW = 8  # frames of a window: about a quarter of a gait cycle at 30 fps
 
@@ -56,7 +56,8 @@ def zoo_reference(
     """The real motion of ``character`` (a :class:`~..motion.Character` of zoo ``raw``'s
     characters, its joints ``names``) in other zoo seeds (default :func:`reference_seeds`:
     never ``raw``'s own): its clips and its ground-truth transitions there, processed as
-    its own clips are, as metric positions from their features."""
+    its own clips are, as metric positions decoded from their features (as every candidate
+    and reference of the study, whatever the evaluation's ``metric_source``)."""
     out = []
     for seed in reference_seeds(raw) if seeds is None else seeds:
         other = other_takes(raw, seed)
@@ -64,14 +65,8 @@ def zoo_reference(
         files += sorted((other / "ground_truth" / "blend").glob(f"{character.name}__*.bvh"))
         for path in files:
             _, feats = character.process(read_clip(path))
-            out.append(positions(feats, names))
+            out.append(feature_positions(feats, names))
     return out
-
-
-def positions(features: np.ndarray, names: list[str]) -> np.ndarray:
-    """Metric positions (T, D) decoded from features: one pipeline for every candidate and
-    reference, whatever the evaluation's ``metric_source``."""
-    return flatten_positions(positions_from_features(np.asarray(features, np.float64)), names)
 
 
 def around(motion: np.ndarray, transition: tuple[int, int], window: int = WINDOW) -> np.ndarray:
@@ -84,8 +79,7 @@ def around(motion: np.ndarray, transition: tuple[int, int], window: int = WINDOW
 def scores(
     motions: dict[str, tuple[np.ndarray, tuple[int, int]]], reference: list[np.ndarray]
 ) -> dict[str, float]:
-    """Each candidate's realism (lower is more like the real reference)."""
-    return {
-        name: F.realism(around(motion, span), reference, WINDOW)
-        for name, (motion, span) in motions.items()
-    }
+    """Each candidate's realism (lower is more like the real reference), the reference's
+    windows built once for all of them."""
+    values = F.realism_of([around(m, span) for m, span in motions.values()], reference, WINDOW)
+    return dict(zip(motions, values, strict=True))

@@ -165,6 +165,7 @@ __all__ = [
     "patched_nn",
     "proximity",
     "realism",
+    "realism_of",
     "window_descriptors",
 ]
 
@@ -194,6 +195,14 @@ def realism(candidate: np.ndarray, reference: list[np.ndarray], window: int = 8)
     take's poses are, and with them the zoo's real transitions ranked last
     (``reports/evaluation/realism/``).
     """
+    return realism_of([candidate], reference, window)[0]
+
+
+def realism_of(
+    candidates: list[np.ndarray], reference: list[np.ndarray], window: int = 8
+) -> list[float]:
+    """:func:`realism` of each candidate against one reference, whose windows and scales are
+    built once."""
     import torch
 
     ref = [window_descriptors(c, window) for c in reference if len(c) >= window]
@@ -201,9 +210,12 @@ def realism(candidate: np.ndarray, reference: list[np.ndarray], window: int = 8)
         raise ValueError(f"no reference clip has {window} frames")
     blocks = [np.concatenate([r[i] for r in ref]) for i in range(2)]
     scales = [float(np.sqrt((b**2).mean())) or 1.0 for b in blocks]
-    db = np.concatenate([b / s for b, s in zip(blocks, scales, strict=True)], axis=1)
-    query = window_descriptors(candidate, window)
-    q = np.concatenate([b / s for b, s in zip(query, scales, strict=True)], axis=1)
-    dist = torch.cdist(torch.from_numpy(q), torch.from_numpy(db))
-    # per coordinate (RMS over the window's numbers): skeletons of more joints are not farther
-    return float(dist.min(dim=1).values.mean()) / np.sqrt(q.shape[1])
+    db = torch.from_numpy(np.concatenate([b / s for b, s in zip(blocks, scales, strict=True)], 1))
+    out = []
+    for candidate in candidates:
+        query = window_descriptors(candidate, window)
+        q = np.concatenate([b / s for b, s in zip(query, scales, strict=True)], axis=1)
+        dist = torch.cdist(torch.from_numpy(q), db).min(dim=1).values
+        # per coordinate (RMS over the window's numbers): more joints are not farther
+        out.append(float(dist.mean()) / np.sqrt(q.shape[1]))
+    return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion import Motion
+from ..motion import Motion, positions_from_features
 from ..motion.reconstruct import positions_of
 
 
@@ -21,3 +21,8 @@ def flatten_positions(positions: np.ndarray, names: list[str]) -> np.ndarray:
 def metric_positions(motion: Motion) -> np.ndarray:
     """:func:`flatten_positions` of a motion as a viewer draws it (FK on its offsets)."""
     return flatten_positions(positions_of(motion), motion.names)
+
+
+def feature_positions(features: np.ndarray, names: list[str]) -> np.ndarray:
+    """:func:`flatten_positions` of positions decoded from (T, J, 13) features (no export)."""
+    return flatten_positions(positions_from_features(np.asarray(features, np.float64)), names)
