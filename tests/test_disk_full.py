@@ -86,8 +86,8 @@ def test_preprocessing_on_a_full_disk_stops_in_one_line_and_the_rerun_completes(
     assert again.returncode == 0, again.stderr[-2000:]
     done, full = open_cache(out), open_cache(zoo_cache)
     assert sorted(done.characters) == sorted(full.characters)
-    for name, rec in full.characters.items():
-        assert [c.stem for c in done.characters[name].clips] == [c.stem for c in rec.clips]
+    for name, clips in full.clips.items():
+        assert [c.stem for c in done.clips[name]] == [c.stem for c in clips]
 
 
 def test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes(tmp_path, zoo_cache):

@@ -18,8 +18,7 @@ FRAMES_EACH, OVERLAP = 71, 30  # 71 + 71 - 30 = 112 output frames
 def synthetic_pair(target_joints: int = 48):
     """Two clips (walk, run) of the zoo character nearest ``target_joints`` joints, as
     blending subjects with their own statistics and zero name embeddings."""
-    from ..blending.subjects import CharacterConditions, Subject
-    from ..data.cache import CharacterRecord
+    from ..blending.subjects import Subject
     from ..data.stats import pooled_stats
     from ..motion import Character
     from ..zoo.generate import DEFAULT_CHARACTERS, build_rig, render
@@ -31,37 +30,12 @@ def synthetic_pair(target_joints: int = 48):
     ch = Character.from_rest_clip(rest, spec.name, list(rig.face_joints), group=spec.group)
     clips = [ch.process(render(spec, g, FRAMES_EACH + 1)) for g in ("Walk", "Run")]
     canon = clips[0][0]
-    skel = canon.skeleton
     mean, std = pooled_stats([c[1] for c in clips])
-    arrays = {
-        "parents": skel.parents,
-        "offsets": skel.offsets,
-        "rest_features": ch.features(rest)[0].astype(np.float32),
-        "relations": skel.relations(),
-        "distances": skel.distances(),
-    }
-    rec = CharacterRecord(
-        spec.name,
-        spec.group,
-        list(skel.names),
-        list(skel.names),
-        [],
-        [],
-        [],
-        1.0,
-        0.0,
-        0.0,
-        "",
-        [],
-        "",
-        arrays,
-    )
-    data = CharacterConditions(
-        spec.name,
-        rec,
-        np.zeros((len(skel.names), 384), np.float32),
-        mean.astype(np.float32),
-        std.astype(np.float32),
+    data = ch.replace(
+        rest_features=ch.features(rest)[0].astype(np.float32),
+        mean=mean.astype(np.float32),
+        std=std.astype(np.float32),
+        embeddings=np.zeros((ch.n_joints, 384), np.float32),
     )
     return [Subject(data, f, f"clip{k}", canon.frame_time) for k, (_, f) in enumerate(clips)]
 

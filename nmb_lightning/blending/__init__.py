@@ -6,7 +6,7 @@ from .export import features_to_motion, write_outputs
 from .noise import slerp
 from .pipeline import BlendOutputs, blend_clips, make_engine, summary_lines
 from .schedules import Schedule
-from .subjects import CharacterConditions, Subject, SubjectError, load_subject
+from .subjects import Subject, SubjectError, load_subject
 from .timeline import Timeline
 
 __all__ = [
@@ -14,7 +14,6 @@ __all__ = [
     "BlendError",
     "BlendOutputs",
     "BlendResult",
-    "CharacterConditions",
     "CheckpointError",
     "LoadedModel",
     "Schedule",

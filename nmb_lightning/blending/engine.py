@@ -47,7 +47,7 @@ class BlendResult:
 
 
 def infer_mode(ref: Subject, tgt: Subject, mode: str | None) -> str:
-    same = ref.character.same_skeleton(tgt.character)
+    same = ref.character.same_topology(tgt.character)
     if mode in (None, "auto"):
         return "in_skel" if same else "cross"
     if mode == "in_skel" and not same:

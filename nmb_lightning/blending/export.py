@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..motion import Motion, save_bvh
+from ..motion import Character, Motion, save_bvh
 from ..motion.reconstruct import (
     Reconstruction,
     canonical_motion,
@@ -17,8 +17,7 @@ from ..motion.reconstruct import (
     reconstruct,
     to_original_space,
 )
-from ..utils.fs import atomic_write_text
-from .subjects import CharacterConditions
+from ..utils.fs import atomic_write_text, save_npy
 
 SPACES = ("canonical", "original")
 
@@ -32,7 +31,7 @@ class Exported:
 
 def features_to_motion(
     features: np.ndarray,
-    character: CharacterConditions,
+    character: Character,
     *,
     frame_time: float,
     mode: str = "hybrid",
@@ -45,17 +44,17 @@ def features_to_motion(
     if space not in SPACES:
         raise ValueError(f"unknown space {space!r} (choose {', '.join(SPACES)})")
     t0 = time.perf_counter()
-    rec = character.record
-    a = rec.arrays
-    r = reconstruct(features, a["parents"], a["offsets"], mode, refine_steps)
-    motion = canonical_motion(r, rec.joint_names, a["parents"], a["offsets"], frame_time, source)
+    c = character
+    r = reconstruct(features, c.parents, c.offsets, mode, refine_steps)
+    motion = canonical_motion(r, c.names, c.parents, c.offsets, frame_time, source)
     if space == "original":
-        if "facing" not in a:
+        if c.facing is None or c.raw_offsets is None:
             raise ValueError(
-                f"{character.name}: the cache predates original-space export (re-run preprocessing)"
+                f"{c.name}: no source-file space recorded for this character (a cache older "
+                "than original-space export, or an AnyTop import); re-run preprocessing"
             )
         motion = to_original_space(
-            motion, a["raw_offsets"], a["rest_rotations"], a["facing"], rec.scale, rec.ground
+            motion, c.raw_offsets, c.global_rotations, c.facing, c.scale, c.ground
         )
     return Exported(motion, r, time.perf_counter() - t0)
 
@@ -64,8 +63,6 @@ def write_outputs(
     out_dir: Path, stem: str, exported: Exported, features: np.ndarray, zones: dict
 ) -> dict[str, Path]:
     """``<stem>.bvh``, ``<stem>.npy`` (features) and ``<stem>.zones.json``, atomically."""
-    from ..data.cache import save_npy
-
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {
         "bvh": out_dir / f"{stem}.bvh",

@@ -12,7 +12,7 @@ from .checkpoint import LoadedModel
 from .engine import BlendEngine, BlendResult
 from .export import Exported, features_to_motion, write_outputs
 from .schedules import Schedule
-from .subjects import Subject, cache_stats, crop, load_subject
+from .subjects import Subject, crop, load_subject
 
 
 @dataclass
@@ -103,7 +103,7 @@ def load_subjects(
     # BVH files alone need no cache: a shipped zoo model then does not build its zoo
     files_only = all(Path(s).suffix.lower() == ".bvh" for s in specs)
     cache = model.open_cache(cache_dir, zoo=not files_only)
-    trained = model.config.characters or (cache_stats(cache) if cache is not None else {})
+    trained = model.config.characters or (cache.characters if cache is not None else {})
     if names_dir is None:  # BVH files' name embeddings: beside the data, else the outputs
         data = Path(model.config.data_dir) if model.config.data_dir else None
         names_dir = (
@@ -186,7 +186,7 @@ def blend_clips(
         **result.timeline.zones(),
         "ref_clip": ref.source,
         "tgt_clip": tgt.source,
-        "joints": ref.character.record.joint_names,
+        "joints": list(ref.character.names),
         "sampler": result.sampler,
         "steps": result.steps,
         "seed": result.seed,

@@ -51,8 +51,9 @@ def main(argv: list[str] | None = None) -> int:
             a.channels,
         )
         t0 = time.perf_counter()
+        cache = open_cache(Path(a.cache))
         feats, data, pairs = retarget(
-            open_cache(Path(a.cache)),
+            cache,
             a.source,
             a.target,
             correspondence=a.correspondence,
@@ -60,9 +61,10 @@ def main(argv: list[str] | None = None) -> int:
             seed=a.seed,
         )
         seconds = time.perf_counter() - t0
-        ft = data.record.clips[0].frame_time if data.record.clips else 1 / 30
+        clips = cache.clips[a.target]
+        ft = clips[0].frame_time if clips else 1 / 30
         ex = features_to_motion(feats, data, frame_time=ft, mode=a.reconstruction)
-        names = data.record.joint_names
+        names = data.names
         zones = {
             "method": "m2m",
             "source": a.source,

@@ -32,14 +32,12 @@ def inference_config(cfg: DictConfig, datamodule) -> InferenceConfig:
     the trained characters' normalisation included (a raw BVH of one of them blends without
     the training cache)."""
     from .. import __version__
-    from ..model.inference_config import InferenceConfig, TrainedCharacter
+    from ..model.inference_config import InferenceConfig
 
     net = OmegaConf.to_container(cfg.model.net, resolve=True)
     net.pop("_target_", None)
     data = OmegaConf.to_container(cfg.data, resolve=True)
-    chars = {
-        name: TrainedCharacter.from_record(rec) for name, rec in datamodule.cache.characters.items()
-    }
+    chars = dict(datamodule.cache.characters)  # the checkpoint keeps topology + statistics
     defaults = InferenceConfig(net={})
     return InferenceConfig(
         net=net,

@@ -14,19 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..motion import Skeleton, foot_joints_for, truebones_characters
-from ..utils.fs import atomic_write_text
+from ..motion import Character, Skeleton, foot_joints_for, truebones_characters
+from ..utils.fs import atomic_write_text, save_npy
 from ..utils.safe_npy import UnsafePickleError, load_npy_plain
 from .cache import (
     MANIFEST,
-    CharacterRecord,
     ClipRecord,
     character_dir,
     file_index,
-    save_npy,
     write_character,
 )
-from .names import clean_joint_name, make_embedder
+from .names import make_embedder
 from .preprocess import (
     PreprocessError,
     PreprocessOutcome,
@@ -131,33 +129,28 @@ def import_anytop(
         )
         face = list(c.get("face_joints") or truebones_characters().get(name).face_indices)
         foot = list(c.get("foot_indices") or foot_joints_for(skel, name))
-        rec = CharacterRecord(
-            name=name,
-            group=groups.get(name, "unknown"),
-            joint_names=list(skel.names),
-            clean_names=[clean_joint_name(n) for n in skel.names],
+        character = Character(
+            name,
+            tuple(skel.names),
+            skel.parents,
+            offsets=skel.offsets,
+            scale=float(c.get("scale_factor", 1.0)),
+            ground=float(c.get("ground_height", 0.0)),
             face_joints=face,
             foot_joints=foot,
+            yaw_deg=-90.0 if name == "Anaconda" else 0.0,
+            source="cond.npy",
+            group=groups.get(name, "unknown"),
+            rest_features=np.asarray(c["tpos_first_frame"], dtype=np.float32),
+            mean=mean.astype(np.float32),
+            std=std.astype(np.float32),
+            relations=np.asarray(c["joint_relations"]).astype(np.int8),
+            distances=np.asarray(c["joints_graph_dist"]).astype(np.int8),
             kinematic_chains=[
                 list(ch) for ch in c.get("kinematic_chains", skel.kinematic_chains())
             ],
-            scale=float(c.get("scale_factor", 1.0)),
-            ground=float(c.get("ground_height", 0.0)),
-            yaw_deg=-90.0 if name == "Anaconda" else 0.0,
-            rest_source="cond.npy",
-            clips=clips,
-            input_hash=digest,
-            arrays={
-                "parents": skel.parents,
-                "offsets": skel.offsets,
-                "rest_features": np.asarray(c["tpos_first_frame"], dtype=np.float32),
-                "relations": np.asarray(c["joint_relations"]).astype(np.int8),
-                "distances": np.asarray(c["joints_graph_dist"]).astype(np.int8),
-                "mean": mean.astype(np.float32),
-                "std": std.astype(np.float32),
-            },
         )
-        write_character(out_dir, rec)
+        write_character(out_dir, character, clips, digest)
         good[name] = digest
         results.append(
             PreprocessOutcome(

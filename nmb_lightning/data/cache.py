@@ -16,15 +16,16 @@ Every file is written atomically (temp file + rename).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..utils.fs import atomic_path, atomic_write_text
+from ..motion import Character
+from ..utils.fs import atomic_write_text, save_npz
+from .names import clean_joint_name
 
 CACHE_FORMAT = "nmb-lightning-cache"
 CACHE_VERSION = 2  # 2: raw_offsets, rest_rotations, facing
@@ -49,74 +50,90 @@ class ClipRecord:
     frame_time: float
 
 
-@dataclass
-class CharacterRecord:
-    """Everything the model needs about one character (arrays live in ``skeleton.npz``)."""
-
-    name: str
-    group: str
-    joint_names: list[str]
-    clean_names: list[str]
-    face_joints: list[int]
-    foot_joints: list[int]
-    kinematic_chains: list[list[int]]
-    scale: float
-    ground: float
-    yaw_deg: float
-    rest_source: str
-    clips: list[ClipRecord]
-    input_hash: str
-    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-
-    @property
-    def n_joints(self) -> int:
-        return len(self.joint_names)
-
-    def clip_path(self, root: Path, stem: str, ext: str = "npy") -> Path:
-        return root / "characters" / self.name / "clips" / f"{stem}.{ext}"
-
-
 def character_dir(root: Path, name: str) -> Path:
     return root / "characters" / name
 
 
-def save_npy(path: Path, array: np.ndarray) -> None:
-    buf = io.BytesIO()
-    np.save(buf, array)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.getvalue())
-
-
-def save_npz(path: Path, **arrays: np.ndarray) -> None:
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.getvalue())
-
-
-def write_character(root: Path, rec: CharacterRecord) -> None:
-    """Write a character's arrays, then its JSON record (the completion marker)."""
-    d = character_dir(root, rec.name)
-    save_npz(d / SKELETON_FILE, **rec.arrays)
-    meta = asdict(rec)
-    meta.pop("arrays")
+def write_character(
+    root: Path, character: Character, clips: list[ClipRecord], input_hash: str
+) -> None:
+    """Write a prepared character's arrays, then its JSON record (the completion marker): the
+    cache's on-disk format, unchanged since v2 (so caches made before this record still open)."""
+    c = character
+    d = character_dir(root, c.name)
+    arrays = {
+        "parents": c.parents,
+        "offsets": c.offsets,
+        "rest_features": np.asarray(c.rest_features, np.float32),
+        "relations": c.relations,
+        "distances": c.distances,
+        "mean": np.asarray(c.mean, np.float32),
+        "std": np.asarray(c.std, np.float32),
+        # to export in the source files' space (spec A.4 undone); an AnyTop import has none
+        "raw_offsets": c.raw_offsets,
+        "rest_rotations": c.global_rotations,
+        "facing": c.facing,
+    }
+    save_npz(d / SKELETON_FILE, **{k: v for k, v in arrays.items() if v is not None})
+    meta = {
+        "name": c.name,
+        "group": c.group,
+        "joint_names": list(c.names),
+        "clean_names": clean_names(c),
+        "face_joints": list(c.face_joints),
+        "foot_joints": list(c.foot_joints),
+        "kinematic_chains": c.kinematic_chains,
+        "scale": c.scale,
+        "ground": c.ground,
+        "yaw_deg": c.yaw_deg,
+        "rest_source": c.source,
+        "clips": [asdict(clip) for clip in clips],
+        "input_hash": input_hash,
+    }
     atomic_write_text(d / CHARACTER_FILE, json.dumps(meta, indent=1) + "\n")
 
 
-def read_character(root: Path, name: str) -> CharacterRecord:
+def clean_names(character: Character) -> list[str]:
+    """The character's joint names as the name embedder reads them (spec B.4)."""
+    return [clean_joint_name(n) for n in character.names]
+
+
+def read_character(root: Path, name: str) -> tuple[Character, list[ClipRecord], str]:
+    """A cached character (without its name embeddings: :func:`open_cache` adds them), its
+    clips and the input hash it was made from."""
     d = character_dir(root, name)
     try:
         meta = json.loads((d / CHARACTER_FILE).read_text())
         with np.load(d / SKELETON_FILE) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
+            a = {k: z[k] for k in z.files}
+        character = Character(
+            meta["name"],
+            tuple(meta["joint_names"]),
+            a["parents"],
+            offsets=a["offsets"],
+            global_rotations=a.get("rest_rotations"),
+            scale=meta["scale"],
+            ground=meta["ground"],
+            face_joints=meta["face_joints"],
+            foot_joints=meta["foot_joints"],
+            yaw_deg=meta["yaw_deg"],
+            source=meta["rest_source"],
+            facing=a.get("facing"),
+            raw_offsets=a.get("raw_offsets"),
+            group=meta["group"],
+            rest_features=a["rest_features"],
+            mean=a["mean"],
+            std=a["std"],
+            relations=a["relations"],
+            distances=a["distances"],
+            kinematic_chains=meta["kinematic_chains"],
+        )
+        clips = [ClipRecord(**{**c, "frame_range": tuple(c["frame_range"])}) for c in meta["clips"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
         raise CacheError(
             f"{d}: character record unreadable ({exc}); re-run preprocessing to repair the cache"
         ) from None
-    meta["clips"] = [
-        ClipRecord(**{**c, "frame_range": tuple(c["frame_range"])}) for c in meta["clips"]
-    ]
-    return CharacterRecord(**meta, arrays=arrays)
+    return character, clips, meta["input_hash"]
 
 
 @dataclass
@@ -125,15 +142,15 @@ class MotionCache:
 
     root: Path
     manifest: dict
-    characters: dict[str, CharacterRecord]
-    name_vectors: dict[str, np.ndarray]
+    characters: dict[str, Character]  # each with its joint-name embeddings
+    clips: dict[str, list[ClipRecord]]  # character -> its clips
 
     @property
     def embedding_dim(self) -> int:
         return int(self.manifest["settings"]["embedding_dim"])
 
     def load_clip(self, character: str, stem: str) -> np.ndarray:
-        path = self.characters[character].clip_path(self.root, stem)
+        path = self.clip_path(character, stem)
         try:
             return np.load(path)
         except (OSError, ValueError, EOFError) as exc:
@@ -141,10 +158,11 @@ class MotionCache:
                 f"{path}: unreadable clip array ({exc}); {rebuild_hint(self.manifest, self.root)}"
             ) from None
 
-    def name_embeddings(self, character: str) -> np.ndarray:
-        """(J, D) embeddings of a character's joints."""
-        rec = self.characters[character]
-        return np.stack([self.name_vectors[n] for n in rec.clean_names]).astype(np.float32)
+    def clip_path(self, character: str, stem: str, ext: str = "npy") -> Path:
+        return character_dir(self.root, character) / "clips" / f"{stem}.{ext}"
+
+    def clip(self, character: str, stem: str) -> ClipRecord:
+        return next(c for c in self.clips[character] if c.stem == stem)
 
 
 def rebuild_hint(manifest: dict | None, root: Path) -> str:
@@ -236,15 +254,15 @@ def open_cache(
             )
     if verify:
         verify_files(root, manifest, digests=verify == "digest")
-    chars = {}
+    read = {}
     for name, h in manifest["characters"].items():
-        rec = read_character(root, name)
-        if rec.input_hash != h:
+        character, clips, input_hash = read_character(root, name)
+        if input_hash != h:
             raise CacheError(
                 f"{character_dir(root, name)}: record does not match the manifest "
                 "(an interrupted run?); re-run the same preprocess command"
             )
-        chars[name] = rec
+        read[name] = character, clips
     try:
         with np.load(root / NAMES_FILE) as z:
             keys = [str(k) for k in z["names"]]
@@ -254,4 +272,15 @@ def open_cache(
             f"{root / NAMES_FILE}: name embeddings unreadable ({exc}); "
             "re-run the same preprocess command"
         ) from None
-    return MotionCache(root, manifest, chars, dict(zip(keys, vecs, strict=True)))
+    vectors = dict(zip(keys, vecs, strict=True))
+    chars = {}
+    for name, (character, _) in read.items():
+        try:
+            emb = np.stack([vectors[n] for n in clean_names(character)]).astype(np.float32)
+        except KeyError as exc:
+            raise CacheError(
+                f"{root / NAMES_FILE}: no embedding of joint name {exc} of {name}; "
+                "re-run the same preprocess command"
+            ) from None
+        chars[name] = character.replace(embeddings=emb)
+    return MotionCache(root, manifest, chars, {n: clips for n, (_, clips) in read.items()})

@@ -137,7 +137,7 @@ class MotionDataModule(L.LightningDataModule):
             ClipRef(n, c.stem, c.n_frames)
             for n in names
             if n not in too_big
-            for c in self.cache.characters[n].clips
+            for c in self.cache.clips[n]
             if c.n_frames >= h.min_frames
         ]
         if not clips:

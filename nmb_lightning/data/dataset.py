@@ -56,18 +56,17 @@ class MotionDataset(Dataset):
         )
 
     def _character_arrays(self, name: str) -> dict:
-        rec = self.cache.characters[name]
-        a = rec.arrays
-        return {
-            "parents": a["parents"],
-            "relations": a["relations"].astype(np.int64),
-            "distances": a["distances"].astype(np.int64),
-            "rest": a["rest_features"],
-            "mean": a["mean"],
-            "std": a["std"],
-            "names": self.cache.name_embeddings(name),
-            "chains": rec.kinematic_chains,
-            "snake": rec.group == SNAKE_GROUP,
+        c = self.cache.characters[name]
+        return {  # the character's arrays in the forms a sample holds them, made once
+            "parents": c.parents,
+            "relations": c.relations.astype(np.int64),
+            "distances": c.distances.astype(np.int64),
+            "rest": c.rest_features,
+            "mean": c.mean,
+            "std": c.std,
+            "names": c.embeddings,
+            "chains": c.kinematic_chains,
+            "snake": c.group == SNAKE_GROUP,
         }
 
     def __len__(self) -> int:

@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .cache import save_npz
+from ..utils.fs import save_npz
 
 _PREFIXES = ("BN_Bip01", "Bip01", "BN", "NPC", "jt", "Sabrecat", "Elk")
 _JAPANESE = {

@@ -34,7 +34,7 @@ from ..motion import (
 )
 from ..motion.canonical import SPLIT_LENGTH, SPLIT_THRESHOLD
 from ..motion.features import FOOT_CONTACT_HEIGHT_THRESH, FOOT_CONTACT_VEL_THRESH
-from ..utils.fs import atomic_write_text
+from ..utils.fs import atomic_write_text, save_npy
 from .cache import (
     CACHE_FORMAT,
     CACHE_VERSION,
@@ -42,15 +42,14 @@ from .cache import (
     MANIFEST,
     NAMES_FILE,
     CacheError,
-    CharacterRecord,
     ClipRecord,
     character_dir,
+    clean_names,
     file_index,
     read_character,
-    save_npy,
     write_character,
 )
-from .names import clean_joint_name, make_embedder, read_name_store, write_name_store
+from .names import make_embedder, read_name_store, write_name_store
 from .stats import pooled_stats
 
 SUBSETS = (
@@ -256,57 +255,59 @@ def process_character(job: _Job) -> PreprocessOutcome:
             old = read_character(job.out_dir, job.name)
         except CacheError:
             old = None
-        if old is not None and old.input_hash == digest:
+        if old is not None and old[2] == digest:
             return PreprocessOutcome(
                 job.name,
                 "up to date",
-                len(old.clips),
-                sum(c.n_frames for c in old.clips),
+                len(old[1]),
+                sum(c.n_frames for c in old[1]),
                 input_hash=digest,
             )
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
         shutil.rmtree(cdir)
     result = PreprocessOutcome(job.name, "done", input_hash=digest)
-    prep = prepare_character(
-        job.name,
-        job.files,
-        job.raw_dir,
-        group=job.group,
-        face_tables=job.face_tables,
-        face_joints=job.face_joints,
-        strict=job.strict,
-        input_hash=digest,
-        keep_canonical=job.keep_bvh,
-    )
-    result.skipped = prep.skipped
-    if prep.record is None:
-        return _empty(result, prep.empty_reason, t0)
-    record = prep.record
-    for k, (clip, x) in enumerate(zip(record.clips, prep.features, strict=True)):
-        save_npy(cdir / "clips" / f"{clip.stem}.npy", x.astype(np.float32))
+    try:
+        character, clips, result.skipped = prepare_character(
+            job.name,
+            job.files,
+            job.raw_dir,
+            group=job.group,
+            face_tables=job.face_tables,
+            face_joints=job.face_joints,
+            strict=job.strict,
+            keep_canonical=job.keep_bvh,
+        )
+    except NoUsableClip as exc:
+        result.skipped = exc.skipped
+        return _empty(result, exc.reason, t0)
+    for clip in clips:
+        save_npy(cdir / "clips" / f"{clip.record.stem}.npy", clip.features.astype(np.float32))
         if job.keep_bvh:
-            save_bvh(prep.canonical[k], cdir / "clips" / f"{clip.stem}.bvh")
-    write_character(job.out_dir, record)
-    result.clips, result.frames = len(record.clips), sum(c.n_frames for c in record.clips)
+            save_bvh(clip.canonical, cdir / "clips" / f"{clip.record.stem}.bvh")
+    records = [clip.record for clip in clips]
+    write_character(job.out_dir, character, records, digest)
+    result.clips, result.frames = len(records), sum(c.n_frames for c in records)
     result.seconds = time.perf_counter() - t0
     return result
 
 
 @dataclass
-class PreparedCharacter:
-    """One character's BVH files, each read once, made into what the cache holds: the
-    character (its rest pose: canonicalises any further clip of it), every usable clip slice's
-    features and canonical motion, and its record (``None`` with ``empty_reason`` when no clip
-    is usable). Preprocessing writes it; blending a BVH file uses it as it is."""
+class PreparedClip:
+    """One usable clip slice of a prepared character: its cache record, features (T, J, 13)
+    and, with ``keep_canonical``, its canonical motion (to write as a BVH)."""
 
-    character: Character | None
-    motions: dict[Path, Motion]
-    record: CharacterRecord | None
-    features: list[np.ndarray] = field(default_factory=list)
-    canonical: list[Motion] = field(default_factory=list)  # with keep_canonical only
-    skipped: list[tuple[str, str]] = field(default_factory=list)
-    empty_reason: str = ""
+    record: ClipRecord
+    features: np.ndarray
+    canonical: Motion | None = None
+
+
+class NoUsableClip(PreprocessError):
+    """A character none of whose files gave a usable clip; ``skipped`` says why per file."""
+
+    def __init__(self, reason: str, skipped: list[tuple[str, str]]):
+        super().__init__(reason)
+        self.reason, self.skipped = reason, skipped
 
 
 def prepare_character(
@@ -318,15 +319,15 @@ def prepare_character(
     face_tables: tuple[str, ...] = (),
     face_joints: tuple[str, ...] | list[str] | None = None,
     strict: bool = False,
-    input_hash: str = "",
     keep_canonical: bool = False,
     read: dict[Path, Motion] | None = None,
-) -> PreparedCharacter:
+) -> tuple[Character, list[PreparedClip], list[tuple[str, str]]]:
     """Read, canonicalise and featurise one character's files (spec G.2, A.3–A.7, B): the one
-    ingest path of preprocessing and of blending a BVH file. Unreadable files and clips whose
-    joints differ from the rest clip are listed in ``skipped`` (``strict``: raise instead);
-    ``keep_canonical``: keep each slice's canonical motion too (to write it as a BVH);
-    ``read``: files the caller has read already (not read again)."""
+    ingest path of preprocessing and of blending a BVH file. Returns the character (rest
+    pose, rest features, statistics), its usable clip slices, and the files skipped with why:
+    unreadable ones and clips whose joints differ from the rest clip (``strict``: raise
+    instead). :class:`NoUsableClip` when nothing is usable. ``read``: files the caller has
+    read already (not read again)."""
     skipped: list[tuple[str, str]] = []
 
     def rel(p: Path) -> str:
@@ -341,9 +342,7 @@ def prepare_character(
                 raise PreprocessError(str(exc)) from None
             skipped.append((rel(f), exc.reason + (f" (line {exc.line})" if exc.line else "")))
     if not motions:
-        return PreparedCharacter(
-            None, motions, None, skipped=skipped, empty_reason="no readable BVH file"
-        )
+        raise NoUsableClip("no readable BVH file", skipped)
     rest_file = choose_rest_file(list(motions))
     try:
         character = Character.from_rest_clip(
@@ -356,9 +355,9 @@ def prepare_character(
     except (FaceJointsError, ValueError) as exc:
         if strict:
             raise PreprocessError(f"{name}: {exc}") from None
-        return PreparedCharacter(None, motions, None, skipped=skipped, empty_reason=str(exc))
+        raise NoUsableClip(str(exc), skipped) from None
     is_tpose = "tpos" in str(rest_file).lower()
-    clips, feats, canons = [], [], []
+    clips: list[PreparedClip] = []
     for f, motion in motions.items():
         if is_tpose and f == rest_file:
             continue  # a dedicated T-pose file conditions the model but is not a motion (G.2)
@@ -368,58 +367,29 @@ def prepare_character(
                     skipped.append((rel(f), f"slice [{a}, {b}) has fewer than 2 frames"))
                     continue
                 canon, x = character.process(motion.slice(a, b))
-                clips.append(
-                    ClipRecord(f"{name}_{f.stem}_{k}", len(x), rel(f), (a, b), motion.frame_time)
-                )
-                feats.append(x)
-                if keep_canonical:
-                    canons.append(canon)
+                stem = f"{name}_{f.stem}_{k}"
+                record = ClipRecord(stem, len(x), rel(f), (a, b), motion.frame_time)
+                clips.append(PreparedClip(record, x, canon if keep_canonical else None))
         except SkeletonMismatchError as exc:
             if strict:
                 raise PreprocessError(str(exc)) from None
             skipped.append((rel(f), f"joints differ from the rest clip {rel(rest_file)}"))
     if not clips:
-        return PreparedCharacter(
-            character, motions, None, skipped=skipped, empty_reason="every clip was skipped"
-        )
+        raise NoUsableClip("every clip was skipped", skipped)
     rest_motion = motions[rest_file]
     if rest_motion.n_frames < 2:  # features need two frames; a still pose repeats itself
         rest_motion = rest_motion.replace(
             rotations=np.repeat(rest_motion.rotations, 2, 0),
             translations=np.repeat(rest_motion.translations, 2, 0),
         )
-    rest_features = character.features(rest_motion)[0]
-    mean, std = pooled_stats(feats)
-    skel = character.canonical(rest_motion).skeleton
-    record = CharacterRecord(
-        name=name,
-        group=group,
-        joint_names=list(skel.names),
-        clean_names=[clean_joint_name(n) for n in skel.names],
-        face_joints=list(character.rest.face_joints),
-        foot_joints=list(character.rest.foot_joints),
-        kinematic_chains=skel.kinematic_chains(),
-        scale=character.rest.scale,
-        ground=character.rest.ground,
-        yaw_deg=character.rest.yaw_deg,
-        rest_source=rel(rest_file),
-        clips=clips,
-        input_hash=input_hash,
-        arrays={
-            "parents": skel.parents,
-            "offsets": skel.offsets,
-            "rest_features": rest_features.astype(np.float32),
-            "relations": skel.relations().astype(np.int8),
-            "distances": skel.distances().astype(np.int8),
-            "mean": mean.astype(np.float32),
-            "std": std.astype(np.float32),
-            # to export in the source files' space (spec A.4 undone)
-            "raw_offsets": character.rest.raw_offsets,
-            "rest_rotations": character.rest.global_rotations,
-            "facing": character.rest.facing,
-        },
+    mean, std = pooled_stats([c.features for c in clips])
+    character = character.replace(
+        source=rel(rest_file),
+        rest_features=character.features(rest_motion)[0].astype(np.float32),
+        mean=mean.astype(np.float32),
+        std=std.astype(np.float32),
     )
-    return PreparedCharacter(character, motions, record, feats, canons, skipped)
+    return character, clips, skipped
 
 
 def _empty(result: PreprocessOutcome, reason: str, t0: float) -> PreprocessOutcome:
@@ -578,7 +548,7 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
 
 def _update_name_embeddings(out_dir: Path, characters: list[str], emb) -> bool:
     """Embed every cleaned name not yet in ``names.npz``; True when the file changed."""
-    wanted = sorted({n for c in characters for n in read_character(out_dir, c).clean_names})
+    wanted = sorted({n for c in characters for n in clean_names(read_character(out_dir, c)[0])})
     path = out_dir / NAMES_FILE
     have = read_name_store(path, emb)
     missing = [n for n in wanted if n not in have]

@@ -151,9 +151,9 @@ def nla_crossfade(
 
 
 def _motion(s: Subject) -> Motion:
-    a, rec = s.character.arrays, s.character.record
-    r = reconstruct(s.features, a["parents"], a["offsets"], "rotations")
-    return canonical_motion(r, rec.joint_names, a["parents"], a["offsets"], s.frame_time)
+    c = s.character
+    r = reconstruct(s.features, c.parents, c.offsets, "rotations")
+    return canonical_motion(r, c.names, c.parents, c.offsets, s.frame_time)
 
 
 def crossfade(
@@ -163,9 +163,9 @@ def crossfade(
     crossfade of two cached clips on the blend timeline."""
     out = nla_crossfade(_motion(ref), _motion(tgt), tl.tgt_s, alpha, variant)
     pos = positions_of(out)
-    rec = ref.character.record
+    c = ref.character
     feats = extract_features(
-        pos, out.rotations, out.parents, rec.face_joints, rec.foot_joints, yaw_deg=rec.yaw_deg
+        pos, out.rotations, out.parents, list(c.face_joints), list(c.foot_joints), yaw_deg=c.yaw_deg
     )
     return out.rotations, pos, feats
 

@@ -121,11 +121,11 @@ def study_ground_truth(
         gen, refs, motions = _candidates(ev, ref, tgt, ev.cfg.seed + k, method)
         width = len(gen["gt"])  # the transition's frames
         o = entry["zones"]["overlap_s"]  # the truth's own transition (its frames, not ref's)
-        character = ref.extra["character"]
+        character = ref.character
         _, truth = character.process(read_clip(raw / entry["gt"]))
         truth = truth.astype(np.float64)
         gen["real_transition"] = ev.codes(ref, truth)[o : o + width]
-        names = data.record.joint_names
+        names = data.names
         motions["real_transition"] = (truth, (o, o + width))
         motions = {c: (feature_positions(f, names), span) for c, (f, span) in motions.items()}
         scored = _scored(gen, refs, np.random.default_rng(k))

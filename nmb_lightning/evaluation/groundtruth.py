@@ -89,7 +89,7 @@ def evaluate(
                 raw / entry["src_clip"], character_data(cache, entry["src_character"]), raw
             )
             ref_data = character_data(cache, entry["tgt_character"])
-            ref = subject_from_raw(raw / ref_data.record.rest_source, ref_data, raw)
+            ref = subject_from_raw(raw / ref_data.source, ref_data, raw)
             if engine is None:
                 try:
                     feats = (m2m or M2MSetup()).run(
@@ -106,10 +106,9 @@ def evaluate(
             tgt = subject_from_raw(raw / entry["tgt_clip"], data, raw)
             res = engine.blend(ref, tgt, overlap=entry["overlap"], steps=steps, seed=seed)
             feats = res.features[0]
-        character = ref.extra["character"]  # results are on the reference's skeleton
-        canon, truth_feats = character.process(read_clip(raw / entry["gt"]))
+        c = ref.character  # results are on the reference's skeleton
+        canon, truth_feats = c.process(read_clip(raw / entry["gt"]))
         truth = canon.global_positions()
-        a = ref.character.arrays
         row = {
             "kind": entry["kind"],
             "gt": entry["gt"],
@@ -118,14 +117,14 @@ def evaluate(
             "seconds": time.perf_counter() - t0,
         }
         for mode in MODES:
-            gen = reconstruct(feats, a["parents"], a["offsets"], mode)
-            ex = reconstruct(truth_feats, a["parents"], a["offsets"], mode)
+            gen = reconstruct(feats, c.parents, c.offsets, mode)
+            ex = reconstruct(truth_feats, c.parents, c.offsets, mode)
             row[mode] = {
                 **joint_errors(gen.positions, truth),
                 "self": gen.position_error,
-                "rot": _rotation_error(gen.local_rotations, canon.rotations, a["parents"]),
+                "rot": _rotation_error(gen.local_rotations, canon.rotations, c.parents),
                 "exact": joint_errors(ex.positions, truth)["rr"],
-                "exact_rot": _rotation_error(ex.local_rotations, canon.rotations, a["parents"]),
+                "exact_rot": _rotation_error(ex.local_rotations, canon.rotations, c.parents),
             }
         rows.append(row)
         print(_row_line(row), flush=True)

@@ -30,16 +30,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..data.cache import CharacterRecord, MotionCache
-
-if TYPE_CHECKING:
-    from ..blending.subjects import CharacterConditions
+from ..data.cache import ClipRecord, MotionCache
+from ..motion import Character
 
 ROLES = ("r_hip", "l_hip", "r_shoulder", "l_shoulder")  # the cache's face-joint order
 
@@ -71,7 +68,7 @@ class M2MConfig:
     channels: str = "rotations"
 
 
-def legs(rec: CharacterRecord) -> dict[str, list[int]]:
+def legs(rec: Character) -> dict[str, list[int]]:
     """Role -> the joints from that hip/shoulder face joint down to the last foot joint of its
     kinematic chain; roles without a foot below them (arms, a snake's spine) are absent, and
     a face joint that stands for two roles (a bird's thighs for its missing shoulders) counts
@@ -93,7 +90,7 @@ def legs(rec: CharacterRecord) -> dict[str, list[int]]:
 
 
 def derive_correspondence(
-    target: CharacterRecord, source: CharacterRecord, root: bool = False
+    target: Character, source: Character, root: bool = False
 ) -> list[tuple[int, int]]:
     """(target joint, source joint) pairs: each leg the two skeletons share (left/right hip or
     shoulder down to the feet), joints matched by relative depth along the leg, and the roots
@@ -116,14 +113,14 @@ def derive_correspondence(
 
 
 def read_correspondence(
-    path: str | Path, target: CharacterRecord, source: CharacterRecord
+    path: str | Path, target: Character, source: Character
 ) -> list[tuple[int, int]]:
     """Manual pairs, ``{"pairs": [[target joint name, source joint name], ...]}``."""
     path = Path(path)
     try:
         pairs = json.loads(path.read_text())["pairs"]
-        t_idx = {n: i for i, n in enumerate(target.joint_names)}
-        s_idx = {n: i for i, n in enumerate(source.joint_names)}
+        t_idx = {n: i for i, n in enumerate(target.names)}
+        s_idx = {n: i for i, n in enumerate(source.names)}
         return [(t_idx[t], s_idx[s]) for t, s in pairs]
     except FileNotFoundError:
         raise CorrespondenceError(f"{path}: no such correspondence file") from None
@@ -285,9 +282,9 @@ class M2MSetup:
     def run(
         self,
         cache: MotionCache,
-        target: CharacterConditions,
+        target: Character,
         source_features: np.ndarray,
-        source: CharacterConditions,
+        source: Character,
         source_clip: str,
         seed: int = 0,
         device: str | torch.device = "cpu",
@@ -298,41 +295,42 @@ class M2MSetup:
             target,
             source_features,
             source,
-            pairs=derive_correspondence(target.record, source.record, root=self.root),
-            examples=example_stems(target.record, source_clip, self.examples),
+            pairs=derive_correspondence(target, source, root=self.root),
+            examples=example_stems(cache.clips[target.name], source_clip, self.examples),
             cfg=M2MConfig(channels=self.channels),
             seed=seed,
             device=device,
         )
 
 
-def example_stems(record: CharacterRecord, source_clip: str, policy: str = "motion") -> list[str]:
-    """The target's clips M2M matches against. ``motion``: those of the source clip's action
-    (walking for a walk, as the paper's Table C and the released demo retarget walking onto
-    the target's walk), all of them when it has none; ``all``: every clip; ``others``: the
-    clips of every other action (none that could stand in for a ground truth of this one)."""
+def example_stems(clips: list[ClipRecord], source_clip: str, policy: str = "motion") -> list[str]:
+    """Which of the target's ``clips`` M2M matches against. ``motion``: those of the source
+    clip's action (walking for a walk, as the paper's Table C and the released demo retarget
+    walking onto the target's walk), all of them when it has none; ``all``: every clip;
+    ``others``: the clips of every other action (none that could stand in for a ground truth
+    of this one)."""
     from .pairs import category
 
     if policy not in EXAMPLES:
         raise ValueError(f"m2m.examples must be one of {', '.join(EXAMPLES)}, got {policy!r}")
-    stems = [c.stem for c in record.clips]
+    stems = [c.stem for c in clips]
     if policy == "all":
         return stems
     want = category(Path(source_clip).stem)
-    same = [c.stem for c in record.clips if category(Path(c.source).stem) == want]
+    same = [c.stem for c in clips if category(Path(c.source).stem) == want]
     if policy == "motion":
         return same or stems
     others = [st for st in stems if st not in same]
     if not others:
-        raise ValueError(f"{record.name}: every clip is of {source_clip}'s action; no others")
+        raise ValueError(f"every clip of the target is of {source_clip}'s action; no others")
     return others
 
 
 def transfer(
     cache: MotionCache,
-    target: CharacterConditions,
+    target: Character,
     source_features: np.ndarray,
-    source: CharacterConditions,
+    source: Character,
     *,
     pairs: list[tuple[int, int]] | None = None,
     examples: list[str] | None = None,
@@ -345,8 +343,8 @@ def transfer(
     unless ``pairs`` are given. Returns the target's un-normalised features (T, J_t, 13)."""
     from ..data.stats import denormalize, normalize
 
-    pairs = pairs or derive_correspondence(target.record, source.record)
-    stems = examples or [c.stem for c in target.record.clips]
+    pairs = pairs or derive_correspondence(target, source)
+    stems = examples or [c.stem for c in cache.clips[target.name]]
     ex = [
         normalize(cache.load_clip(target.name, st).astype(np.float64), target.mean, target.std)
         for st in stems
@@ -364,7 +362,7 @@ def retarget(
     correspondence: str | Path | None = None,
     cfg: M2MConfig | None = None,
     seed: int = 0,
-) -> tuple[np.ndarray, CharacterConditions, list[tuple[int, int]]]:
+) -> tuple[np.ndarray, Character, list[tuple[int, int]]]:
     """M2M of the cached clip ``source`` (``Character/stem``) onto the character ``target``,
     its cached clips (or ``examples``, stems) as the examples. Returns the target's features
     (T, J_t, 13), its conditions and the correspondence used."""
@@ -378,9 +376,9 @@ def retarget(
     src_data = character_data(cache, hit[0])
     tgt_data = character_data(cache, target)
     pairs = (
-        read_correspondence(correspondence, tgt_data.record, src_data.record)
+        read_correspondence(correspondence, tgt_data, src_data)
         if correspondence
-        else derive_correspondence(tgt_data.record, src_data.record)
+        else derive_correspondence(tgt_data, src_data)
     )
     feats = transfer(
         cache,

@@ -50,7 +50,7 @@ def clip_table(cache: MotionCache, min_length: int = 40) -> list[tuple[str, str,
     """(character, stem, category) of every clip of at least ``min_length`` frames."""
     out = []
     for name in sorted(cache.characters):
-        for c in cache.characters[name].clips:
+        for c in cache.clips[name]:
             if c.n_frames >= min_length:
                 out.append((name, c.stem, category(Path(c.source).stem)))
     return out

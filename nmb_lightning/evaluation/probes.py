@@ -22,13 +22,13 @@ def clip_descriptors(
     vecs, groups, actions, names = [], [], [], []
     for name in sorted(cache.characters):
         data = character_data(cache, name)
-        for c in data.record.clips:
+        for c in cache.clips[name]:
             if c.n_frames < min_length:
                 continue
             s = cached_subject(cache, name, c.stem, data=data)
             z = engine.encode(engine.batch([s.sample()]))[0, 1:]
             vecs.append(z.mean(0).double().cpu().numpy())
-            groups.append(data.record.group)
+            groups.append(data.group)
             actions.append(category(Path(c.source).stem))
             names.append(f"{name}/{c.stem}")
     return np.stack(vecs), groups, actions, names

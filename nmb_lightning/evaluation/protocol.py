@@ -12,12 +12,12 @@ import numpy as np
 from ..blending.engine import BlendEngine, BlendJob, BlendResult, InversionCache
 from ..blending.export import features_to_motion
 from ..blending.schedules import Schedule
-from ..blending.subjects import CharacterConditions, Subject, cached_subject, character_data
+from ..blending.subjects import Subject, cached_subject, character_data
 from ..blending.timeline import Timeline
 from ..data.cache import MotionCache
 from ..metrics import FID, IntraDivDiff, JerkRatio, Proximity, feature_positions, flatten_positions
 from ..metrics import functional as F
-from ..motion import positions_from_features
+from ..motion import Character, positions_from_features
 from ..motion.reconstruct import positions_of
 from .baselines import crossfade
 from .m2m import CorrespondenceError, M2MSetup
@@ -61,7 +61,7 @@ class EvalConfig:
 
 @dataclass
 class _GroundTruthPool:
-    data: CharacterConditions
+    data: Character
     clips: dict[str, np.ndarray]  # stem -> metric positions (T, D)
     jerk: float
     intra_div: float
@@ -103,10 +103,10 @@ class Evaluator:
     def character(self, name: str) -> _GroundTruthPool:
         if name not in self._chars:
             data = character_data(self.cache, name)
-            names = data.record.joint_names
+            names = data.names
             clips = {
                 c.stem: feature_positions(self.cache.load_clip(name, c.stem), names)
-                for c in data.record.clips
+                for c in self.cache.clips[name]
                 if c.n_frames > MIN_GT
             }
             rng = np.random.default_rng(self.cfg.seed)
@@ -202,7 +202,7 @@ class Evaluator:
         t0 = time.perf_counter()
         tl = Timeline(ref.n_frames, tgt.n_frames, cfg.overlap, setting)  # settings are modes
         alpha = tl.alpha(cfg.schedule)
-        names = ref.character.record.joint_names
+        names = ref.character.names
         outputs: list[tuple[np.ndarray, np.ndarray]] = []  # (metric positions, features)
         first = None  # the model's first sample, (T, J, 3) positions
         s, e = tl.transition if setting != "retarget" else (0, tl.n_out)

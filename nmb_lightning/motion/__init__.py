@@ -6,13 +6,12 @@ Pure numpy/torch. The names exported here are the stable public API.
 from .bvh import BVHError, format_bvh, load_bvh, parse_bvh, save_bvh
 from .canonical import (
     HML_AVG_BONELEN,
-    RestPose,
     SkeletonMismatchError,
-    build_rest_pose,
     canonicalize,
     choose_rest_file,
     split_ranges,
 )
+from .character import Character, read_clip
 from .characters import (
     FaceJointsError,
     character_info,
@@ -32,7 +31,7 @@ from .features import (
 from .fixes import fix_redundant_root
 from .kinematics import forward_kinematics, forward_kinematics_torch
 from .motion import Motion
-from .pipeline import Character, bvh_to_features, motion_features, read_clip
+from .pipeline import bvh_to_features, motion_features
 from .skeleton import Skeleton
 
 __all__ = [
@@ -42,10 +41,8 @@ __all__ = [
     "HML_AVG_BONELEN",
     "Motion",
     "N_FEATURES",
-    "RestPose",
     "Skeleton",
     "SkeletonMismatchError",
-    "build_rest_pose",
     "bvh_to_features",
     "canonicalize",
     "character_info",

@@ -19,8 +19,8 @@ ignored, in the rest clip too (Truebones T-pose files move some bones away from 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from .kinematics import (
 )
 from .motion import Motion
 from .skeleton import same_topology
+
+if TYPE_CHECKING:  # the character module builds on this one
+    from .character import Character
 
 HML_AVG_BONELEN = 0.20921
 SPLIT_THRESHOLD = 240
@@ -51,77 +54,7 @@ class SkeletonMismatchError(ValueError):
     """A clip whose joints differ from its character's rest pose."""
 
 
-@dataclass(frozen=True, eq=False)
-class RestPose:
-    """What canonicalisation needs from a character's rest ("T-pose") clip.
-
-    Attributes:
-        names, parents: the topology every clip of the character must share.
-        offsets: canonical rest offsets (J, 3); row 0 is the rest root position.
-        global_rotations: the aligned T-pose's frame-0 global rotations Q⁰ (J, 3, 3).
-        scale: factor applied to raw lengths; ground: height subtracted after scaling.
-        face_joints, foot_joints: joint indices; yaw_deg: extra facing yaw (Anaconda).
-        source: the rest clip's path.
-        facing, raw_offsets: what exporting back to the source files' space needs.
-    """
-
-    names: tuple[str, ...]
-    parents: np.ndarray
-    offsets: np.ndarray
-    global_rotations: np.ndarray
-    scale: float
-    ground: float
-    face_joints: tuple[int, ...]
-    foot_joints: tuple[int, ...]
-    yaw_deg: float = 0.0
-    source: str | None = None
-    facing: np.ndarray | None = None  # the yaw r (3, 3) that turned the rest file onto +Z
-    raw_offsets: np.ndarray | None = None  # the rest file's own OFFSETs (J, 3)
-
-
-def build_rest_pose(
-    tpose: Motion,
-    face_joints: list[int],
-    foot_joints: list[int],
-    *,
-    yaw_deg: float = 0.0,
-    grounded: bool = True,
-) -> RestPose:
-    """Align, centre, scale and ground a rest clip (spec A.4 steps 1-6)."""
-    rest_bones = np.repeat(tpose.offsets[None], tpose.n_frames, axis=0)
-    rest_bones[:, 0] = tpose.translations[:, 0]
-    g_rot, g_pos = forward_kinematics(tpose.rotations, rest_bones, tpose.parents)
-    r = facing_rotations(g_pos[0], face_joints, yaw_deg)  # (3, 3)
-    bones = (r @ (g_pos[0, 1:] - g_pos[0, tpose.parents[1:]])[..., None])[..., 0]
-    mean_len = float(np.linalg.norm(bones, axis=-1).mean()) if len(bones) else 0.0
-    if not mean_len > 0:
-        raise ValueError(f"{tpose.source}: rest pose has zero-length bones only; cannot scale")
-    scale = HML_AVG_BONELEN / mean_len
-    aligned = np.einsum("ab,fjb->fja", r, g_pos)
-    origin = aligned[0, 0].copy()
-    origin[1] = 0.0
-    scaled = (aligned - origin) * scale
-    ground = float(scaled[..., 1].min()) if grounded else 0.0
-    offsets = np.zeros((tpose.n_joints, 3))
-    offsets[1:] = bones * scale
-    offsets[0] = scaled[0, 0] - np.array([0.0, ground, 0.0])
-    return RestPose(
-        names=tuple(tpose.names),
-        parents=tpose.parents.copy(),
-        offsets=offsets,
-        global_rotations=r @ g_rot[0],
-        scale=scale,
-        ground=ground,
-        face_joints=tuple(face_joints),
-        foot_joints=tuple(foot_joints),
-        yaw_deg=yaw_deg,
-        source=tpose.source,
-        facing=r,
-        raw_offsets=tpose.offsets.copy(),
-    )
-
-
-def canonicalize(motion: Motion, rest: RestPose) -> Motion:
+def canonicalize(motion: Motion, rest: Character) -> Motion:
     """The clip in canonical space (spec A.4, clip steps 1-6), as a new ``Motion``.
 
     Global positions equal the clip's own (aligned on its first frame, centred, scaled,
@@ -130,7 +63,7 @@ def canonicalize(motion: Motion, rest: RestPose) -> Motion:
     return canonicalize_with_positions(motion, rest)[0]
 
 
-def canonicalize_with_positions(motion: Motion, rest: RestPose) -> tuple[Motion, np.ndarray]:
+def canonicalize_with_positions(motion: Motion, rest: Character) -> tuple[Motion, np.ndarray]:
     """:func:`canonicalize` plus the canonical global positions (F, J, 3), computed from the
     global rotations already at hand instead of a second FK pass."""
     if not same_topology(motion.names, motion.parents, rest.names, rest.parents):

@@ -31,8 +31,8 @@ class FaceJointsError(ValueError):
 
 
 @dataclass(frozen=True)
-class TruebonesEntry:
-    """One row of the Truebones character table."""
+class _TableRow:
+    """One row of the Truebones character table (private: callers read its fields)."""
 
     name: str
     group: str
@@ -53,12 +53,12 @@ def _packaged(name: str) -> str:
 
 
 @lru_cache(maxsize=1)
-def truebones_characters() -> dict[str, TruebonesEntry]:
+def truebones_characters() -> dict[str, _TableRow]:
     """The 70 Truebones Zoo characters (spec G.1/G.5), keyed by folder name."""
     out = {}
     for r in _rows(_packaged("truebones_characters.tsv")):
         idx = tuple(int(v) for v in r["face_indices"].split(","))
-        out[r["character"]] = TruebonesEntry(
+        out[r["character"]] = _TableRow(
             r["character"],
             r["group"],
             idx,
@@ -69,7 +69,7 @@ def truebones_characters() -> dict[str, TruebonesEntry]:
     return out
 
 
-def character_info(name: str | None) -> TruebonesEntry | None:
+def character_info(name: str | None) -> _TableRow | None:
     return truebones_characters().get(name) if name else None
 
 

@@ -26,7 +26,7 @@ def test_in_skeleton_blend_writes_a_reloadable_bvh(tiny_model, tmp_path):
     assert tl.n_out == out.ref.n_frames + out.tgt.n_frames - 20
     m = load_bvh(tmp_path / "blend.bvh")
     assert m.n_frames == tl.n_out
-    assert m.names == out.ref.character.record.joint_names
+    assert tuple(m.names) == out.ref.character.names
     zones = json.loads((tmp_path / "blend.zones.json").read_text())
     assert zones["overlap"] == [out.ref.n_frames - 20, out.ref.n_frames]
     assert zones["same_skeleton"] is True

@@ -64,7 +64,7 @@ def test_blends_from_the_checkpoint_alone(tmp_path):
         model, walk, str(unseen), tmp_path / "c", names_dir=tmp_path / "side_b", **FAST
     )
     assert cross.result.timeline.mode == "cross"
-    assert cross.tgt.character.record.joint_names[0].startswith("Unseen_")
+    assert cross.tgt.character.names[0].startswith("Unseen_")
     assert load_bvh(tmp_path / "c" / "blend.bvh").n_joints == alone.ref.character.n_joints
 
     # a cached clip needs the cache: one clear message, naming the override

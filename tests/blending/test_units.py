@@ -166,7 +166,7 @@ def test_original_space_export_recanonicalises_to_the_same_features(zoo, tmp_pat
     canon, feats = ch.process(read_clip(zoo / name / "__Run.bvh"))
     rec = reconstruct(feats, canon.parents, canon.offsets, "hybrid")
     m = canonical_motion(rec, canon.names, canon.parents, canon.offsets, canon.frame_time)
-    r = ch.rest
+    r = ch
     orig = to_original_space(m, r.raw_offsets, r.global_rotations, r.facing, r.scale, r.ground)
     from nmb_lightning.motion import save_bvh
 
@@ -197,6 +197,7 @@ def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_pat
     the zoo's own cache holds for it, through preprocessing's own ingest path, each of the
     folder's files read once."""
     import nmb_lightning.data.preprocess as prep_mod
+    import nmb_lightning.blending.subjects as subjects_mod
     import nmb_lightning.motion as motion_mod
     from nmb_lightning.blending.subjects import load_subject
     from nmb_lightning.data.cache import open_cache
@@ -212,14 +213,15 @@ def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_pat
 
     monkeypatch.setattr(prep_mod, "read_clip", counted)
     monkeypatch.setattr(motion_mod, "read_clip", counted)
+    monkeypatch.setattr(subjects_mod, "read_clip", counted)
     sub = load_subject(
         str(zoo / "Chick" / "__Attack.bvh"), None, names_dir=tmp_path / "side",
         embedder="zeros",
     )  # fmt: skip
     rec = cache.characters["Chick"]
-    assert sub.character.record.group == rec.group == "bipeds"
-    assert sub.character.record.face_joints == rec.face_joints
-    clip = next(c for c in rec.clips if c.source == "Chick/__Attack.bvh")
+    assert sub.character.group == rec.group == "bipeds"
+    assert sub.character.face_joints == rec.face_joints
+    clip = next(c for c in cache.clips["Chick"] if c.source == "Chick/__Attack.bvh")
     assert clip.n_frames == sub.n_frames  # one slice: the whole clip
     np.testing.assert_allclose(sub.features, cache.load_clip("Chick", clip.stem), atol=1e-5)
     assert sorted(reads) == sorted(p.name for p in (zoo / "Chick").glob("*.bvh"))

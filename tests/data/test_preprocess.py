@@ -44,18 +44,17 @@ def test_every_character_processed(truebones_cache, shared_data):
     cache = open_cache(out)
     assert set(cache.characters) == CHARACTERS
     chicken = cache.characters["Chicken"]
-    assert chicken.rest_source.endswith("Chicken_TPOSE.bvh")
-    assert len(chicken.clips) == 3  # the T-pose file conditions, it is not a motion
-    assert chicken.joint_names[0] == "Bip01_Pelvis"  # redundant root fixed
-    crab = cache.characters["Crab"]
-    assert [c.frame_range for c in crab.clips] == [(0, 200), (200, 384)]  # split per A.6
+    assert chicken.source.endswith("Chicken_TPOSE.bvh")
+    assert len(cache.clips["Chicken"]) == 3  # the T-pose file conditions, it is not a motion
+    assert chicken.names[0] == "Bip01_Pelvis"  # redundant root fixed
+    assert [c.frame_range for c in cache.clips["Crab"]] == [(0, 200), (200, 384)]  # split, A.6
     # the cached clip is the canonical feature array of its BVH slice
     x = cache.load_clip("Chicken", "Chicken_Chicken_Walk_0")
     ref = bvh_to_features(shared_data / "truebones/Chicken/Chicken_Walk.bvh")
     np.testing.assert_allclose(x, ref, atol=1e-5)
-    a = chicken.arrays
-    assert a["rest_features"].shape == (40, 13) and a["relations"].shape == (40, 40)
-    assert a["std"].min() > 0 and np.isfinite(a["mean"]).all()
+    assert chicken.rest_features.shape == (40, 13) and chicken.relations.shape == (40, 40)
+    assert chicken.std.min() > 0 and np.isfinite(chicken.mean).all()
+    assert chicken.embeddings.shape == (40, cache.embedding_dim)
     text = "\n".join(summary.lines())
     assert "7 characters" in text and "11 clips" in text
 
@@ -172,8 +171,8 @@ def test_unseen_single_character_folder(shared_data, tmp_path):
         face_joints=["UpperLeg_R", "UpperLeg_L", "UpperArm_R", "UpperArm_L"],
     )
     assert [r.status for r in summary.results] == ["done"]
-    rec = open_cache(tmp_path / "cache").characters["Human"]
-    assert rec.n_joints == 27 and len(rec.clips) == 2
+    cache = open_cache(tmp_path / "cache")
+    assert cache.characters["Human"].n_joints == 27 and len(cache.clips["Human"]) == 2
 
 
 def test_subsets():
@@ -190,23 +189,22 @@ def test_anytop_import(shared_data, truebones_cache, tmp_path):
     """A folder laid out as AnyTop writes it imports with its features unchanged."""
     out, _ = truebones_cache
     rec = open_cache(out).characters["Scorpion"]
-    a = rec.arrays
     src = tmp_path / "anytop"
     (src / "motions").mkdir(parents=True)
     ref = np.load(shared_data / "anytop_processed/Scorpion___SlowForward_837.npy")
     np.save(src / "motions/Scorpion___SlowForward_837.npy", ref)
     cond = {
         "Scorpion": {
-            "tpos_first_frame": a["rest_features"],
-            "joint_relations": a["relations"],
-            "joints_graph_dist": a["distances"],
+            "tpos_first_frame": rec.rest_features,
+            "joint_relations": rec.relations,
+            "joints_graph_dist": rec.distances,
             "object_type": "Scorpion",
-            "parents": a["parents"],
-            "offsets": a["offsets"],
-            "joints_names": rec.joint_names,
+            "parents": rec.parents,
+            "offsets": rec.offsets,
+            "joints_names": list(rec.names),
             "kinematic_chains": rec.kinematic_chains,
-            "mean": a["mean"],
-            "std": a["std"],
+            "mean": rec.mean,
+            "std": rec.std,
         }
     }
     np.save(src / "cond.npy", cond, allow_pickle=True)
@@ -217,4 +215,4 @@ def test_anytop_import(shared_data, truebones_cache, tmp_path):
     np.testing.assert_allclose(
         cache.load_clip("Scorpion", "Scorpion___SlowForward_837"), ref, atol=1e-6
     )
-    assert cache.characters["Scorpion"].face_joints == [58, 29, 20, 25]
+    assert cache.characters["Scorpion"].face_joints == (58, 29, 20, 25)

@@ -39,7 +39,7 @@ def _clips(cache, name):
     d = character_data(cache, name)
     return {
         c.stem: normalize(cache.load_clip(name, c.stem).astype(np.float64), d.mean, d.std)
-        for c in d.record.clips
+        for c in cache.clips[name]
     }
 
 
@@ -118,7 +118,7 @@ def test_retarget_and_cli_write_the_target_skeleton(cache, zoo_cache, tmp_path):
     res = _cli(zoo_cache, "Goblin", out)
     assert res.returncode == 0, res.stderr[-2000:]
     m = load_bvh(out / "m2m.bvh")
-    assert m.names == data.record.joint_names and m.n_frames == len(feats)
+    assert tuple(m.names) == data.names and m.n_frames == len(feats)
     zones = json.loads((out / "m2m.zones.json").read_text())
     assert zones["method"] == "m2m" and len(zones["pairs"]) == len(pairs)
     bad = _cli(zoo_cache, "Viper", tmp_path / "x")
@@ -129,9 +129,9 @@ def test_retarget_and_cli_write_the_target_skeleton(cache, zoo_cache, tmp_path):
 def test_manual_correspondence_file(cache, tmp_path):
     goblin, wolf = cache.characters["Goblin"], cache.characters["Wolf"]
     f = tmp_path / "pairs.json"
-    f.write_text(json.dumps({"pairs": [[goblin.joint_names[0], wolf.joint_names[0]]]}))
+    f.write_text(json.dumps({"pairs": [[goblin.names[0], wolf.names[0]]]}))
     assert read_correspondence(f, goblin, wolf) == [(0, 0)]
-    f.write_text(json.dumps({"pairs": [["NoSuchJoint", wolf.joint_names[0]]]}))
+    f.write_text(json.dumps({"pairs": [["NoSuchJoint", wolf.names[0]]]}))
     with pytest.raises(CorrespondenceError, match="unknown joint"):
         read_correspondence(f, goblin, wolf)
 
@@ -168,7 +168,7 @@ def test_examples_are_the_targets_clips_of_the_sources_action_as_in_table_c(cach
     from nmb_lightning.evaluation.m2m import example_stems
     from nmb_lightning.evaluation.pairs import category
 
-    pony = cache.characters["Pony"]
+    pony = cache.clips["Pony"]
     walks = example_stems(pony, "Wolf/__Walk.bvh")
     assert walks and all(category(st) == "walk" for st in walks)
     others = example_stems(pony, "Wolf/__Walk.bvh", "others")

@@ -52,6 +52,6 @@ def test_reconstructed_blend_output_opens_in_blender(tmp_path):
     rec = reconstruct(feats, canon.parents, canon.offsets, "hybrid")
     m = canonical_motion(rec, canon.names, canon.parents, canon.offsets, canon.frame_time)
     _check(m, tmp_path / "blend.bvh", [0, 10])
-    r = ch.rest
+    r = ch
     orig = to_original_space(m, r.raw_offsets, r.global_rotations, r.facing, r.scale, r.ground)
     _check(orig, tmp_path / "blend_original.bvh", [0, 10])

@@ -58,7 +58,7 @@ def test_chicken_canonicalisation(shared_data, clip):
     canon = character.canonical(read_clip(folder / f"{clip}.bvh"))
     pos = canon.global_positions()
     # facing +Z at frame 0
-    face = facing_rotations(pos[0], list(character.rest.face_joints))
+    face = facing_rotations(pos[0], list(character.face_joints))
     assert abs(np.degrees(np.arctan2(face[0, 2], face[0, 0]))) < 1.0
     # scale and ground
     assert np.linalg.norm(canon.offsets[1:], axis=-1).mean() == pytest.approx(
@@ -86,7 +86,7 @@ def test_chicken_shape_is_preserved(shared_data):
     raw = read_clip(folder / "Chicken_Walk.bvh")
     raw_pos = raw.global_positions()
     pos = character.canonical(raw).global_positions()
-    d_raw = np.linalg.norm(raw_pos[:, :, None] - raw_pos[:, None], axis=-1) * character.rest.scale
+    d_raw = np.linalg.norm(raw_pos[:, :, None] - raw_pos[:, None], axis=-1) * character.scale
     d_can = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)
     assert np.abs(d_raw - d_can).max() < 1e-5
 

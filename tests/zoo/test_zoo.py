@@ -156,7 +156,7 @@ def test_name_heuristic_finds_hips_and_shoulders_where_named(zoo, faces):
 def test_raw_files_face_different_ways_and_canonical_clips_face_z(zoo, characters):
     out, raw_facings = zoo[0], set()
     for name, character in characters.items():
-        face = list(character.rest.face_joints)
+        face = list(character.face_joints)
         tpose = read_clip(out / name / f"{name}_TPOSE.bvh")
         yaw = facing_rotations(tpose.global_positions()[0], face)
         raw_facings.add(round(float(np.degrees(np.arctan2(yaw[0, 2], yaw[0, 0])))))
@@ -177,7 +177,7 @@ def test_walks_go_forward_on_planted_feet(zoo, characters, name):
     travel = pos[-1, 0] - pos[0, 0]
     assert travel[2] > 2.0 * abs(travel[0]) and travel[2] > 0.5  # canonical units (~metres)
 
-    feet = list(character.rest.foot_joints)
+    feet = list(character.foot_joints)
     assert feet, "foot joints by name"
     contact = character.features(clip)[:, feet, 12] > 0
     assert contact.mean() > 0.4
