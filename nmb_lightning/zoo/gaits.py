@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rigs import Rig
+from .rigs import _Rig
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def jitter(gait: GaitParams, rng: np.random.Generator) -> GaitParams:
 
 
 # --- leg phasing --------------------------------------------------------------------------------
-def leg_offsets(rig: Rig, pattern: str) -> np.ndarray:
+def leg_offsets(rig: _Rig, pattern: str) -> np.ndarray:
     """Cycle-phase offset of each leg (n_legs,) for a named phasing.
 
     ``alternate``: neighbours in antiphase (biped walk, trot, hexapod tripod, octopod tetrapod);
@@ -127,7 +127,7 @@ def leg_offsets(rig: Rig, pattern: str) -> np.ndarray:
     return np.array(out)
 
 
-def _pattern_offsets(rig: Rig, gait: GaitParams) -> np.ndarray:
+def _pattern_offsets(rig: _Rig, gait: GaitParams) -> np.ndarray:
     spec = rig.spec
     return leg_offsets(rig, spec.run_pattern if gait.pattern == "run" else spec.walk_pattern)
 
@@ -154,7 +154,7 @@ def smoothstep(x: np.ndarray) -> np.ndarray:
 
 
 def make_tracks(
-    rig: Rig,
+    rig: _Rig,
     ref: GaitParams,
     n_frames: int,
     fps: float,

@@ -26,7 +26,7 @@ from ..motion.motion import Motion
 from ..utils.fs import atomic_write_text
 from .gaits import DEFAULT_GAITS, MOTIONS, GaitParams, jitter, make_tracks
 from .render import FRAME_TIME, render_tracks, rest_motion
-from .rigs import CharacterSpec, Rig, build_rig
+from .rigs import CharacterSpec, _Rig, build_rig
 
 __all__ = [
     "DEFAULT_CHARACTERS",
@@ -35,7 +35,6 @@ __all__ = [
     "MOTIONS",
     "CharacterSpec",
     "GaitParams",
-    "Rig",
     "build_rig",
     "default_character",
     "generate_zoo",
@@ -294,7 +293,7 @@ BLENDS = (  # (character, ref motion, tgt motion)
 
 
 @lru_cache(maxsize=64)
-def _rig(spec: CharacterSpec) -> Rig:
+def _rig(spec: CharacterSpec) -> _Rig:
     return build_rig(spec)
 
 

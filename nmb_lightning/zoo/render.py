@@ -15,7 +15,7 @@ from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.rotations import axis_rotation, euler_to_matrix, yaw_matrix
 from .gaits import Tracks, smoothstep
-from .rigs import Leg, Rig
+from .rigs import Leg, _Rig
 
 FRAME_TIME = 0.0333333  # Truebones' 30 fps, as their files write it
 REACH = 0.95  # fraction of a leg's length the IK is planned to use at most
@@ -58,7 +58,7 @@ _ARMS = {  # carry-down (deg), swing share, strike raise (deg), elbow axis, gain
 }
 
 
-def render_tracks(rig: Rig, tracks: Tracks, frame_time: float = FRAME_TIME) -> Motion:
+def render_tracks(rig: _Rig, tracks: Tracks, frame_time: float = FRAME_TIME) -> Motion:
     """The clip that ``tracks`` describe, on ``rig``, as a raw-frame :class:`Motion`."""
     pad, n = tracks.pad, tracks.n_frames
     freq = tracks["frequency"] * rig.spec.cadence
@@ -116,13 +116,13 @@ def continuous_branches(local: np.ndarray, parents: np.ndarray, offsets: np.ndar
     return local
 
 
-def rest_motion(rig: Rig, n_frames: int = 3, frame_time: float = FRAME_TIME) -> Motion:
+def rest_motion(rig: _Rig, n_frames: int = 3, frame_time: float = FRAME_TIME) -> Motion:
     """The rest ("T-pose") clip: identity rotations, root at its rest position."""
     local = np.broadcast_to(np.eye(3), (n_frames, len(rig.names), 3, 3))
     return to_motion(rig, local, np.repeat(rig.offsets[:1], n_frames, axis=0), frame_time)
 
 
-def to_motion(rig: Rig, local: np.ndarray, root: np.ndarray, frame_time: float) -> Motion:
+def to_motion(rig: _Rig, local: np.ndarray, root: np.ndarray, frame_time: float) -> Motion:
     """Design-frame local rotations (F, J, 3, 3) and root path (F, 3) turned to the raw facing:
     every rotation is conjugated and every offset rotated, so the pose is the same, turned."""
     y0 = yaw_matrix(np.deg2rad(rig.spec.facing_deg))
@@ -140,7 +140,7 @@ def to_motion(rig: Rig, local: np.ndarray, root: np.ndarray, frame_time: float) 
     )
 
 
-def speeds(rig: Rig, tr: Tracks) -> np.ndarray:
+def speeds(rig: _Rig, tr: Tracks) -> np.ndarray:
     """Forward speed (F,) in raw units per second: a stance sweeps ``stride`` leg lengths in
     ``duty`` of a cycle; a snake's wave does not slip at the walk's stride."""
     freq = tr["frequency"] * rig.spec.cadence
@@ -170,7 +170,7 @@ def _strike_wave(phi: np.ndarray) -> np.ndarray:
 
 
 # --- legged creatures ---------------------------------------------------------------------------
-def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
+def _legged_pose(rig: _Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F, J, 3, 3) and root path (F, 3): body first, then each leg's IK."""
     n_ext, length = len(phi), rig.length
     origin = np.asarray(tr.start.origin) * length
@@ -213,13 +213,13 @@ def _legged_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray,
     return local, root
 
 
-def _body_pitch(rig: Rig, tr: Tracks, phi) -> np.ndarray:
+def _body_pitch(rig: _Rig, tr: Tracks, phi) -> np.ndarray:
     """Forward pitch of the pelvis (deg): the gait's lean plus a dip into each strike."""
     gain = _STYLE[rig.spec.plan]["lean"]
     return gain * (tr["lean"] + 6.0 * tr["strike"] * _strike_wave(phi))
 
 
-def _reach_drop(rig: Rig, tr: Tracks) -> np.ndarray:
+def _reach_drop(rig: _Rig, tr: Tracks) -> np.ndarray:
     """How far (F,) the body must sink, at most 40 % of a hip's height, so every foot's stance
     sweep (along the path, and sideways where a turn swings the body over a planted foot)
     stays within reach."""
@@ -237,7 +237,7 @@ def _reach_drop(rig: Rig, tr: Tracks) -> np.ndarray:
     return np.maximum(need, 0.0)
 
 
-def _secondary(rig: Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) -> None:
+def _secondary(rig: _Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) -> None:
     """Spine, neck, head, jaw, tail, arms, wings and feelers: oscillations on local rotations."""
     theta = 2.0 * np.pi * phi
     style = _STYLE[rig.spec.plan]
@@ -280,7 +280,7 @@ def _secondary(rig: Rig, tr: Tracks, phi, sway, local: np.ndarray, dt: float) ->
     _wings(rig, tr, local, dt)
 
 
-def _limbs(rig: Rig, tr: Tracks, phi, local: np.ndarray) -> None:
+def _limbs(rig: _Rig, tr: Tracks, phi, local: np.ndarray) -> None:
     """Arms swing against the legs and strike in turn; pincers snap; feelers wave."""
     theta = 2.0 * np.pi * phi
     strike = tr["strike"]
@@ -306,7 +306,7 @@ def _limbs(rig: Rig, tr: Tracks, phi, local: np.ndarray) -> None:
         local[:, j] = _ypr(0.3 * tr["sway"] * np.sin(theta - 1.0 - k), 3.0 * np.sin(theta), 0.0)
 
 
-def _wings(rig: Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
+def _wings(rig: _Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
     """Wing beats scaled by ``flap``, above the horizontal so a grounded flier's tips clear the
     ground; wings fold as ``flap`` falls below one half."""
     flap = tr["flap"]
@@ -324,7 +324,7 @@ def _wings(rig: Rig, tr: Tracks, local: np.ndarray, dt: float) -> None:
 
 
 def _solve_leg(
-    rig: Rig, leg: Leg, tr: Tracks, phi_leg, base, psi, g_rot, g_pos, local: np.ndarray
+    rig: _Rig, leg: Leg, tr: Tracks, phi_leg, base, psi, g_rot, g_pos, local: np.ndarray
 ) -> None:
     """Plant the foot, then solve thigh and shin analytically; the foot stays rigid.
 
@@ -362,7 +362,7 @@ def _solve_leg(
     local[:, leg.distal] = np.swapaxes(lower, -1, -2) @ distal_rot
 
 
-def _foot_path(phi_leg, tr: Tracks, base, psi, contact_xz, rig: Rig, forced):
+def _foot_path(phi_leg, tr: Tracks, base, psi, contact_xz, rig: _Rig, forced):
     """Foot ground position (F, 3), heading (F,), swing progress (F,; 0 in stance) and the
     swing mask (F,).
 
@@ -431,7 +431,7 @@ def _aim(u, pole, u0, pole0) -> np.ndarray:
 
 
 # --- snakes -------------------------------------------------------------------------------------
-def _snake_pose(rig: Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
+def _snake_pose(rig: _Rig, tr: Tracks, phi, psi, speed, dt) -> tuple[np.ndarray, np.ndarray]:
     """Serpentine undulation: a travelling wave of heading along the body while the root moves
     along its own heading, so body points follow one path; the body stays on the ground."""
     n_ext, wavelength = len(phi), rig.length

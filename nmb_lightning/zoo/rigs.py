@@ -75,8 +75,12 @@ class Leg:
 
 
 @dataclass(frozen=True, eq=False)
-class Rig:
-    """A built skeleton plus the joint roles the animation needs."""
+class _Rig:
+    """What the generator animates: ``spec`` built into its BVH's skeleton (names, parents,
+    offsets) plus the joint roles the animation needs. Private to the zoo;
+    outside it a character is its :class:`CharacterSpec`, its BVH's
+    :class:`~nmb_lightning.motion.Skeleton`, or the processed
+    :class:`~nmb_lightning.motion.Character`."""
 
     spec: CharacterSpec
     names: tuple[str, ...]
@@ -507,7 +511,7 @@ def _snake(spec: CharacterSpec) -> tuple[_Tree, tuple[str, str, str, str]]:
 _PLANS = {"biped": _biped, "quadruped": _quadruped, "arthropod": _arthropod, "snake": _snake}
 
 
-def build_rig(spec: CharacterSpec) -> Rig:
+def build_rig(spec: CharacterSpec) -> _Rig:
     """The skeleton of ``spec`` in depth-first joint order, with its roles and IK legs."""
     if spec.plan not in _PLANS:
         raise ValueError(f"unknown body plan {spec.plan!r} (choose {', '.join(_PLANS)})")
@@ -515,7 +519,7 @@ def build_rig(spec: CharacterSpec) -> Rig:
     return _finish(tree, spec, face)
 
 
-def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> Rig:
+def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> _Rig:
     kids: dict[str | None, list[str]] = defaultdict(list)
     for name, parent in t.parent.items():
         kids[parent].append(name)
@@ -542,7 +546,7 @@ def _finish(t: _Tree, spec: CharacterSpec, face: tuple[str, str, str, str]) -> R
         span = float(np.ptp(feet_z)) + 2.0 * length
     else:
         length, span = 0.5 * spec.size, spec.size
-    return Rig(
+    return _Rig(
         spec=spec,
         names=tuple(order),
         parents=parents,
