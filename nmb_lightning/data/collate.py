@@ -4,9 +4,30 @@ attention with the T-pose token at index 0)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import torch
+
+
+@dataclass(eq=False)
+class Conditions:
+    """The skeleton conditions the networks read (``cond`` of the model's forward), shapes as
+    in :class:`MotionBatch`; ``shared`` holds the masks and codes that every layer and every
+    sampling step of one batch reuses (``model.attention.shared``)."""
+
+    rest: torch.Tensor
+    names: torch.Tensor
+    relations: torch.Tensor
+    distances: torch.Tensor
+    joint_mask: torch.Tensor
+    temporal_mask: torch.Tensor
+    crop_start: torch.Tensor
+    shared: dict = field(default_factory=dict, repr=False)
+
+    def replace(self, **changes: torch.Tensor) -> Conditions:
+        """Other conditions (a new batch shape, another crop): nothing shared is kept."""
+        return dataclasses.replace(self, **changes, shared={})
 
 
 @dataclass
@@ -39,17 +60,17 @@ class MotionBatch:
     def __len__(self) -> int:
         return self.motion.shape[0]
 
-    def condition(self) -> dict:
+    def condition(self) -> Conditions:
         """The skeleton conditions the networks read (``cond`` of the model's forward)."""
-        return {
-            "rest": self.rest,
-            "names": self.names,
-            "relations": self.relations,
-            "distances": self.distances,
-            "joint_mask": self.joint_mask,
-            "temporal_mask": self.temporal_mask,
-            "crop_start": self.crop_start,
-        }
+        return Conditions(
+            self.rest,
+            self.names,
+            self.relations,
+            self.distances,
+            self.joint_mask,
+            self.temporal_mask,
+            self.crop_start,
+        )
 
     @property
     def spatial_mask(self) -> torch.Tensor:

@@ -6,9 +6,10 @@ the padding mask and, for the spatial case, the learned distance/relation biases
 Padded query rows attend to themselves so no row is fully masked (which would give NaN).
 
 What depends only on the batch (the additive padding masks, the pairs' one-hot codes) is built
-once per ``cond`` dict and shared by every layer and every sampling step (:func:`shared`); the
-1/√d scaling is folded into the small per-type tables and into q, never applied to a J×J or
-T×T tensor; dropout's rescaling is applied to the attention output, not to the probabilities.
+once per ``cond`` (a batch's :class:`~nmb_lightning.data.collate.Conditions`) and shared by
+every layer and every sampling step (:func:`shared`); the 1/√d scaling is folded into the
+small per-type tables and into q, never applied to a J×J or T×T tensor; dropout's rescaling is
+applied to the attention output, not to the probabilities.
 """
 
 from __future__ import annotations
@@ -19,21 +20,21 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..data.collate import Conditions
 from .dropout import FastDropout, keep_mask, uses_torch_kernel
 from .lean import dropout_attention
 
 NEG = -1e9
-SHARED = "_shared"  # the cond key of the per-batch tensors (see :func:`shared`)
 
 
-def shared(cond: dict, name: str, like: torch.Tensor, build) -> torch.Tensor:
-    """``build()`` once per ``cond`` dict (one batch), reused by every layer and sampling step.
+def shared(cond: Conditions, name: str, like: torch.Tensor, build) -> torch.Tensor:
+    """``build()`` once per ``cond`` (one batch), reused by every layer and sampling step.
 
     Keyed by dtype, device and inference mode (a tensor made under ``inference_mode`` cannot
     be saved for a later backward), or "compiled" inside ``torch.compile``; the masks and
     codes carry no gradient.
     """
-    store = cond.setdefault(SHARED, {})
+    store = cond.shared
     # torch.compile cannot trace the inference-mode query (a graph break in every layer): a
     # compiled region's entries have a key of their own, never shared with eager ones
     mode = "compiled" if torch.compiler.is_compiling() else torch.is_inference_mode_enabled()
@@ -145,10 +146,10 @@ class SpatialAttention(nn.Module):
         self.p = dropout
         self.tables = tables if tables is not None else RelationTables(d, heads, n_codes, n_codes)
 
-    def forward(self, h: torch.Tensor, cond: dict) -> torch.Tensor:
+    def forward(self, h: torch.Tensor, cond: Conditions) -> torch.Tensor:
         """h (B, T, J, d); cond's distances, relations (B, J, J) long, joint_mask (B, J) bool."""
-        distances, relations = cond["distances"], cond["relations"]
-        joint_mask = cond["joint_mask"]
+        distances, relations = cond.distances, cond.relations
+        joint_mask = cond.joint_mask
         b, t, j, d = h.shape
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 1, 4, 2, 5)
         tab = self.tables
@@ -191,13 +192,11 @@ class TemporalAttention(nn.Module):
         self.drop = FastDropout(dropout)
         self.p = dropout
 
-    def forward(self, h: torch.Tensor, cond: dict) -> torch.Tensor:
+    def forward(self, h: torch.Tensor, cond: Conditions) -> torch.Tensor:
         """h (B, T, J, d); cond's temporal_mask (B, T, T) bool (True = may attend)."""
         b, t, j, d = h.shape
         q, k, v = self.qkv(h).view(b, t, j, 3, self.heads, self.dh).permute(3, 0, 2, 4, 1, 5)
-        mask = shared(
-            cond, "temporal_mask", h, lambda: additive_mask(cond["temporal_mask"], h.dtype)
-        )
+        mask = shared(cond, "temporal_mask", h, lambda: additive_mask(cond.temporal_mask, h.dtype))
         attn = attend(q, k, v, mask, self.p, self.training)
         attn = attn.permute(0, 3, 1, 2, 4).reshape(b, t, j, d)  # (B, J, H, T, dh) -> (B, T, J, d)
         return self.drop(self.out(attn))

@@ -6,6 +6,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..data.collate import Conditions
 from .attention import RelationTables, SpatialAttention, TemporalAttention
 from .dropout import FastDropout, keep_mask, uses_torch_kernel
 from .lean import feed_forward
@@ -92,7 +93,7 @@ class STTLayer(nn.Module):
     def forward(
         self,
         h: torch.Tensor,
-        cond: dict,
+        cond: Conditions,
         temb: torch.Tensor | None = None,
         z: torch.Tensor | None = None,
     ) -> torch.Tensor:

@@ -1,8 +1,7 @@
 """Semantic encoder (spec C.7), stochastic decoder (C.8), and the autoencoder that pairs them.
 
-Tensors are (B, T, J, 13) for motion; ``cond`` is a dict of the skeleton conditions from a
-:class:`~nmb_lightning.data.collate.MotionBatch`: rest, names, relations, distances,
-joint_mask, temporal_mask, crop_start.
+Tensors are (B, T, J, 13) for motion; ``cond`` is the batch's skeleton conditions
+(:class:`~nmb_lightning.data.collate.Conditions`, from ``MotionBatch.condition()``).
 """
 
 from __future__ import annotations
@@ -10,8 +9,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..data.collate import Conditions
 from ..diffusion.schedule import NoiseSchedule
-from .attention import SHARED, RelationTables
+from .attention import RelationTables
 from .dropout import FastDropout
 from .embedding import EnrichmentBlock, sinusoidal
 from .layers import STTLayer
@@ -60,7 +60,9 @@ ENCODER_POSITIONS = ("crop", "local")
 REAL_VIRTUAL, VIRTUAL_VIRTUAL = 6, 7
 
 
-def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tuple:
+def with_virtual_joints(
+    h: torch.Tensor, tokens: torch.Tensor, cond: Conditions
+) -> tuple[torch.Tensor, Conditions]:
     """Append learned tokens (V, d) as extra joints of every frame, with their masks and codes.
 
     As the released code does, the joints' own diagonal codes become 0 (so an end effector's
@@ -69,7 +71,7 @@ def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tu
     b, n_t, j, d = h.shape
     v = tokens.shape[0]
     h = torch.cat([h, tokens.to(h.dtype)[None, None].expand(b, n_t, v, d)], dim=2)
-    mask = torch.cat([cond["joint_mask"], cond["joint_mask"].new_ones(b, v)], dim=1)
+    mask = torch.cat([cond.joint_mask, cond.joint_mask.new_ones(b, v)], dim=1)
     pair_ok = mask[:, :, None] & mask[:, None, :]
     eye = torch.eye(j + v, dtype=torch.bool, device=h.device)
 
@@ -80,13 +82,10 @@ def with_virtual_joints(h: torch.Tensor, tokens: torch.Tensor, cond: dict) -> tu
         out[:, j:, :j] = REAL_VIRTUAL
         return out.masked_fill(eye | ~pair_ok, 0)
 
-    cond = {  # a new batch shape: none of the caller's shared masks apply
-        **{k: v for k, v in cond.items() if k != SHARED},
-        "joint_mask": mask,
-        "distances": extend(cond["distances"]),
-        "relations": extend(cond["relations"]),
-    }
-    return h, cond
+    # a new batch shape: none of the caller's shared masks apply
+    return h, cond.replace(
+        joint_mask=mask, distances=extend(cond.distances), relations=extend(cond.relations)
+    )
 
 
 class SemanticEncoder(nn.Module):
@@ -154,11 +153,9 @@ class SemanticEncoder(nn.Module):
                 head += [nn.GELU(), FastDropout(dropout)]
         self.head = nn.Sequential(*head)
 
-    def forward(self, x0: torch.Tensor, cond: dict) -> torch.Tensor:
-        crop = (
-            cond["crop_start"] if self.positions == "crop" else torch.zeros_like(cond["crop_start"])
-        )
-        h = self.embed(x0, cond["rest"], cond["names"], crop)
+    def forward(self, x0: torch.Tensor, cond: Conditions) -> torch.Tensor:
+        crop = cond.crop_start if self.positions == "crop" else torch.zeros_like(cond.crop_start)
+        h = self.embed(x0, cond.rest, cond.names, crop)
         if self.virtual is not None:
             h, cond = with_virtual_joints(h, self.virtual, cond)
         for layer in self.layers:
@@ -166,7 +163,7 @@ class SemanticEncoder(nn.Module):
         if self.virtual is not None:
             pooled = h[:, :, -self.virtual.shape[0] :].flatten(2)
         else:
-            w = cond["joint_mask"].to(h.dtype)[:, None, :, None]
+            w = cond.joint_mask.to(h.dtype)[:, None, :, None]
             pooled = (h * w).sum(2) / w.sum(2).clamp(min=1.0)
         return self.head(pooled)
 
@@ -212,11 +209,11 @@ class StochasticDecoder(nn.Module):
         self.modulated = modulation is not None
 
     def forward(
-        self, x_t: torch.Tensor, t: torch.Tensor, cond: dict, z: torch.Tensor | None = None
+        self, x_t: torch.Tensor, t: torch.Tensor, cond: Conditions, z: torch.Tensor | None = None
     ) -> torch.Tensor:
         if self.modulated and z is None:
             raise ValueError("this decoder is conditioned: pass the semantic codes z")
-        h = self.embed(x_t, cond["rest"], cond["names"], cond["crop_start"])
+        h = self.embed(x_t, cond.rest, cond.names, cond.crop_start)
         temb = sinusoidal(t, self.d)
         for layer in self.layers:
             h = run_layer(layer, self.checkpointing, h, cond, temb, z)
@@ -260,11 +257,11 @@ class MotionAutoencoder(nn.Module):
             "sqrt_one_minus_abar", torch.tensor((1 - abar) ** 0.5, dtype=torch.float32), False
         )
 
-    def encode(self, x0: torch.Tensor, cond: dict) -> torch.Tensor | None:
+    def encode(self, x0: torch.Tensor, cond: Conditions) -> torch.Tensor | None:
         return None if self.encoder is None else self.encoder(x0, cond)
 
     def forward(
-        self, x_t: torch.Tensor, t: torch.Tensor, cond: dict, z: torch.Tensor | None = None
+        self, x_t: torch.Tensor, t: torch.Tensor, cond: Conditions, z: torch.Tensor | None = None
     ) -> torch.Tensor:
         out = self.decoder(x_t, t, cond, z)
         if self.parameterization == "x0":

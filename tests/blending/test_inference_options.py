@@ -11,6 +11,7 @@ import torch
 from nmb_lightning.blending import make_engine
 from nmb_lightning.blending.engine import BlendError, BlendJob
 from nmb_lightning.blending.subjects import cached_subject
+from nmb_lightning.data.collate import Conditions
 from nmb_lightning.diffusion import NoiseSchedule
 from nmb_lightning.diffusion.losses import diffusion_loss, temporal_difference_mse
 from nmb_lightning.diffusion.samplers import ddim_invert_loop, ddim_sample_loop
@@ -179,15 +180,15 @@ def test_the_v_parameterization_returns_x0_hat_from_the_skip_and_the_network():
     x0net = build_model(8, d=16, layers=1, ffn=32).eval()
     x0net.load_state_dict(v.state_dict())  # same weights: the buffers are not persistent
     b, t_len, j = 1, 6, 3
-    cond = {
-        "rest": torch.randn(b, j, 13),
-        "names": torch.zeros(b, j, 8),
-        "relations": torch.zeros(b, j, j, dtype=torch.long),
-        "distances": torch.zeros(b, j, j, dtype=torch.long),
-        "joint_mask": torch.ones(b, j, dtype=torch.bool),
-        "temporal_mask": torch.ones(b, t_len + 1, t_len + 1, dtype=torch.bool),
-        "crop_start": torch.zeros(b, dtype=torch.long),
-    }
+    cond = Conditions(
+        rest=torch.randn(b, j, 13),
+        names=torch.zeros(b, j, 8),
+        relations=torch.zeros(b, j, j, dtype=torch.long),
+        distances=torch.zeros(b, j, j, dtype=torch.long),
+        joint_mask=torch.ones(b, j, dtype=torch.bool),
+        temporal_mask=torch.ones(b, t_len + 1, t_len + 1, dtype=torch.bool),
+        crop_start=torch.zeros(b, dtype=torch.long),
+    )
     x = torch.randn(b, t_len, j, 13)
     z = v.encode(x, cond)
     abar = NoiseSchedule.cosine(100).alphas_cumprod

@@ -196,8 +196,8 @@ def test_a_zoo_file_blended_outside_its_cache_finds_the_zoos_tables(zoo, tmp_pat
     groups) are the zoo root's, so it prepares without face_joints= and gives the features
     the zoo's own cache holds for it, through preprocessing's own ingest path, each of the
     folder's files read once."""
-    import nmb_lightning.data.preprocess as prep_mod
     import nmb_lightning.blending.subjects as subjects_mod
+    import nmb_lightning.data.preprocess as prep_mod
     import nmb_lightning.motion as motion_mod
     from nmb_lightning.blending.subjects import load_subject
     from nmb_lightning.data.cache import open_cache

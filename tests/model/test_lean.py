@@ -9,6 +9,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from nmb_lightning.data.collate import Conditions
 from nmb_lightning.model import attention as attention_module
 from nmb_lightning.model import build_model
 from nmb_lightning.model.dropout import keep_mask
@@ -103,12 +104,15 @@ def _saved_bytes(fn) -> int:
 def _layer_inputs():
     torch.manual_seed(3)
     b, t, j, d = 2, 9, 5, 16
-    cond = {
-        "distances": torch.randint(0, 6, (b, j, j)),
-        "relations": torch.randint(0, 6, (b, j, j)),
-        "joint_mask": torch.ones(b, j, dtype=torch.bool),
-        "temporal_mask": torch.ones(b, t, t, dtype=torch.bool),
-    }
+    cond = Conditions(
+        rest=torch.zeros(b, j, 13),
+        names=torch.zeros(b, j, 8),
+        relations=torch.randint(0, 6, (b, j, j)),
+        distances=torch.randint(0, 6, (b, j, j)),
+        joint_mask=torch.ones(b, j, dtype=torch.bool),
+        temporal_mask=torch.ones(b, t, t, dtype=torch.bool),
+        crop_start=torch.zeros(b, dtype=torch.long),
+    )
     return torch.randn(b, t, j, d), cond
 
 
@@ -127,9 +131,9 @@ def test_a_training_layer_keeps_less_and_computes_the_same(monkeypatch):
             monkeypatch.setattr(STTLayer, "_ffn", lambda self, x: self.ffn(x))
             monkeypatch.setattr(attention_module, "dropout_attention", _plain_attention)
         torch.manual_seed(5)
-        saved = _saved_bytes(lambda: layer(h, dict(cond)))
+        saved = _saved_bytes(lambda: layer(h, cond.replace()))
         torch.manual_seed(5)
-        out = layer(h, dict(cond))
+        out = layer(h, cond.replace())
         out.square().sum().backward()
         monkeypatch.undo()
         return out.detach(), [p.grad for p in layer.parameters()], saved

@@ -109,7 +109,7 @@ def test_encoder_reads_the_crop_offset_unless_local():
     m = build_model(16, d=32, layers=1, ffn=64).eval()
     batch = collate_motion([_item(5, 8, 2)])
     cond = batch.condition()
-    shifted = {**cond, "crop_start": cond["crop_start"] + 7}
+    shifted = cond.replace(crop_start=cond.crop_start + 7)
     assert (m.encode(batch.motion, cond) - m.encode(batch.motion, shifted)).abs().max() > 1e-3
     m.encoder.positions = "local"
     torch.testing.assert_close(m.encode(batch.motion, cond), m.encode(batch.motion, shifted))
