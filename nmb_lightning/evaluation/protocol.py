@@ -286,10 +286,12 @@ def evaluate_pairs(
     pairs: list[tuple[str, str]],
     progress=None,
     codes: dict | None = None,
+    strip: dict | None = None,
 ) -> dict:
     """Every pair through one method; the paper's aggregation plus per-character means.
     ``codes``: filled with each pair's (generated, reference) FID codes by (method, ref, tgt),
-    for analyses that read them again (the FID study)."""
+    for analyses that read them again (the FID study); ``strip``: filled, for a model method,
+    with the first pair's frames (positions, parents, transition, pair) that reports draw."""
     for r, t in pairs:
         for spec in (r, t):
             ev._sources[spec.split("/")[0]].append(spec.split("/", 1)[1])
@@ -303,7 +305,6 @@ def evaluate_pairs(
         metrics["fid_own"] = FID()
     per_char: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     seconds = []
-    strip = None
     skipped: list[dict] = []
     batched = method in MODEL_METHODS
     made: dict[int, BlendResult] = {}
@@ -337,8 +338,8 @@ def evaluate_pairs(
             if j == 0:  # the breakdown scores each pair by its first sample
                 for key in ("proximity", "jerk_ratio"):
                     char_vals[key].append(metrics[key].last())
-        if k == 0 and "positions" in rec:  # the first pair's frames, for reports to draw
-            strip = {
+        if k == 0 and "positions" in rec and strip is not None:
+            strip |= {
                 "positions": rec["positions"],
                 "parents": ch.data.parents,
                 "transition": np.asarray(rec["transition"]),
@@ -358,8 +359,6 @@ def evaluate_pairs(
     }
     if skipped:
         out["skipped"] = skipped
-    if strip is not None:
-        out["_strip"] = strip  # not for JSON: evaluate.py saves it beside metrics.json
     return out
 
 

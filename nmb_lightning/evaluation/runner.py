@@ -66,8 +66,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
     ``cfg.out_dir``."""
     from ..blending import Schedule, load_checkpoint, make_engine
     from ..blending.pipeline import engine_options
-    from ..data.cache import save_npz
-    from ..utils.fs import atomic_write_text
+    from ..utils.fs import atomic_write_text, save_npz
     from ..utils.runs import provenance
     from . import (
         METHODS,
@@ -132,6 +131,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         )
 
     studied = bool(cfg.get("fid_study")) and "in_skel" in cfg.settings  # why FID ranks so
+    strips: list[dict] = []
     made: dict = {}  # the in-skeleton codes, which the FID study reads again
     for setting in cfg.settings:
         pairs = lists["in_skel" if setting == "in_skel" else "x_skel"]
@@ -140,13 +140,15 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             methods = [m for m in methods if m != "anytop"]
         keep = made if studied and setting == "in_skel" else None
         for method in methods:
-            results.append(evaluate_pairs(ev, setting, method, pairs, progress, keep))
+            strip = {} if not strips else None  # the first model output's frames
+            results.append(evaluate_pairs(ev, setting, method, pairs, progress, keep, strip))
+            if strip:
+                strips.append(strip)
     study = None
     if studied:
         from .fid_study import fid_study
 
         study = fid_study(ev, lists["in_skel"], made=made)
-    strips = [r.pop("_strip") for r in results if "_strip" in r]
     if strips:  # the first NMB output's frames: what reports draw, without the model
         save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
     record = {
