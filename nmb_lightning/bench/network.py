@@ -70,22 +70,21 @@ def _chain_skeleton(n_joints: int) -> dict:
 
 
 def _batch(n_joints: int, n_frames: int, batch: int = 1, pad_to: int | None = None):
-    from ..data.collate import collate_motion
+    from ..data.collate import Sample, collate_motion
 
     rng = np.random.default_rng(0)
     sk = _chain_skeleton(n_joints)
     samples = [
-        {
-            "motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
-            "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
-            "names": np.zeros((n_joints, 384), np.float32),
-            "mean": np.zeros((n_joints, 13), np.float32),
-            "std": np.ones((n_joints, 13), np.float32),
+        Sample(
+            motion=rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
+            rest=rng.normal(size=(n_joints, 13)).astype(np.float32),
+            names=np.zeros((n_joints, 384), np.float32),
+            mean=np.zeros((n_joints, 13), np.float32),
+            std=np.ones((n_joints, 13), np.float32),
             **sk,
-            "crop_start": 0,
-            "character": "bench",
-            "clip": "bench",
-        }
+            character="bench",
+            clip="bench",
+        )
         for _ in range(batch)
     ]
     b = collate_motion(samples)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ..data.collate import MotionBatch, collate_motion
+from ..data.collate import MotionBatch, Sample, collate_motion
 from ..data.stats import denormalize
 from ..diffusion import NoiseSchedule
 from ..diffusion.samplers import ddim_invert_loop, ddim_sample_loop, ddpm_sample_loop
@@ -90,15 +90,15 @@ class _Plan:
 
 
 def inversion_key(
-    sample: dict, sched: NoiseSchedule, spacing: str, start: int = 0, states: bool = False
+    sample: Sample, sched: NoiseSchedule, spacing: str, start: int = 0, states: bool = False
 ) -> str:
     """What a clip's DDIM inversion depends on, hashed: the normalised clip and every
     skeleton condition the network reads, the schedule's steps, the chain index it starts
     at, and whether the entry keeps every state or only the noise."""
     h = hashlib.blake2b(digest_size=16)
-    h.update(f"{sched.num_steps}|{spacing}|{start}|{states}|{sample['crop_start']}|".encode())
+    h.update(f"{sched.num_steps}|{spacing}|{start}|{states}|{sample.crop_start}|".encode())
     for name in ("motion", "rest", "names", "mean", "std", "relations", "distances"):
-        a = np.ascontiguousarray(sample[name])
+        a = np.ascontiguousarray(getattr(sample, name))
         h.update(f"{name}{a.shape}{a.dtype}".encode())
         h.update(a.tobytes())
     return h.hexdigest()
@@ -217,18 +217,18 @@ class BlendEngine:
         self.inversion_batch: int | None = 1 if self.device.type == "cpu" else None
 
     # --- pieces ------------------------------------------------------------------------------
-    def batch(self, samples: list[dict]) -> MotionBatch:
+    def batch(self, samples: list[Sample]) -> MotionBatch:
         width = self.net.decoder.embed.names[1].in_features
         for s in samples:
-            if s["names"].shape[-1] != width:
+            if s.names.shape[-1] != width:
                 raise BlendError(
-                    f"{s.get('source', s['character'])}: joint-name embeddings of "
-                    f"width {s['names'].shape[-1]}, but the model reads {width} "
+                    f"{s.source or s.character}: joint-name embeddings of "
+                    f"width {s.names.shape[-1]}, but the model reads {width} "
                     "(use a cache built with the model's name embedder)"
                 )
-            if s["motion"].shape[1] > self.max_joints:
+            if s.motion.shape[1] > self.max_joints:
                 raise BlendError(
-                    f"{s.get('source', s['character'])}: {s['motion'].shape[1]} "
+                    f"{s.source or s.character}: {s.motion.shape[1]} "
                     f"joints, more than the model's limit of {self.max_joints}"
                 )
         b = collate_motion(samples, self.window, self.tpose_row)

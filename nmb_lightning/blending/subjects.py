@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data.cache import MotionCache, clean_names
+from ..data.collate import Sample
 from ..data.dataset import model_sample
 from ..data.names import embed_names
 from ..data.preprocess import NoUsableClip, dataset_face_tables, dataset_groups, prepare_character
@@ -42,7 +43,7 @@ class Subject:
     def n_frames(self) -> int:
         return len(self.features)
 
-    def sample(self, features: np.ndarray | None = None) -> dict:
+    def sample(self, features: np.ndarray | None = None) -> Sample:
         """A dataset-style sample (normalised) for :func:`~nmb_lightning.data.collate_motion`."""
         c = self.character
         return model_sample(

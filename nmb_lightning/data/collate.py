@@ -7,7 +7,29 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
+
+
+@dataclass(eq=False)
+class Sample:
+    """One clip crop as :func:`collate_motion` batches it (before padding): motion (T, J, 13)
+    and rest (J, 13) z-scored with the character's mean, std (J, 13); names (J, D);
+    relations, distances (J, J) int64; where the crop starts in its clip; names for messages
+    (``source``: the file or cache entry, when known). Made by
+    :func:`~nmb_lightning.data.dataset.model_sample` for training and inference alike."""
+
+    motion: np.ndarray
+    rest: np.ndarray
+    names: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    relations: np.ndarray
+    distances: np.ndarray
+    crop_start: int = 0
+    character: str = ""
+    clip: str = ""
+    source: str | None = None
 
 
 @dataclass(eq=False)
@@ -99,12 +121,13 @@ def temporal_window_mask(
     return allowed[None] & valid[:, :, None] & valid[:, None, :]
 
 
-def collate_motion(samples: list[dict], window: int = 31, tpose_row: str = "self") -> MotionBatch:
-    """Stack samples from :class:`~nmb_lightning.data.dataset.MotionDataset` into a batch."""
+def collate_motion(samples: list[Sample], window: int = 31, tpose_row: str = "self") -> MotionBatch:
+    """Stack samples (of :class:`~nmb_lightning.data.dataset.MotionDataset`, or of blending's
+    subjects) into a batch."""
     b = len(samples)
-    n_j = max(s["motion"].shape[1] for s in samples)
-    n_t = max(s["motion"].shape[0] for s in samples)
-    dim = samples[0]["names"].shape[-1]
+    n_j = max(s.motion.shape[1] for s in samples)
+    n_t = max(s.motion.shape[0] for s in samples)
+    dim = samples[0].names.shape[-1]
     motion = torch.zeros(b, n_t, n_j, 13)
     rest = torch.zeros(b, n_j, 13)
     names = torch.zeros(b, n_j, dim)
@@ -118,17 +141,17 @@ def collate_motion(samples: list[dict], window: int = 31, tpose_row: str = "self
     n_joints = torch.zeros(b, dtype=torch.long)
     crop_start = torch.zeros(b, dtype=torch.long)
     for i, s in enumerate(samples):
-        t, j = s["motion"].shape[:2]
-        motion[i, :t, :j] = torch.as_tensor(s["motion"])
-        rest[i, :j] = torch.as_tensor(s["rest"])
-        names[i, :j] = torch.as_tensor(s["names"])
-        relations[i, :j, :j] = torch.as_tensor(s["relations"])
-        distances[i, :j, :j] = torch.as_tensor(s["distances"])
-        mean[i, :j] = torch.as_tensor(s["mean"])
-        std[i, :j] = torch.as_tensor(s["std"])
+        t, j = s.motion.shape[:2]
+        motion[i, :t, :j] = torch.as_tensor(s.motion)
+        rest[i, :j] = torch.as_tensor(s.rest)
+        names[i, :j] = torch.as_tensor(s.names)
+        relations[i, :j, :j] = torch.as_tensor(s.relations)
+        distances[i, :j, :j] = torch.as_tensor(s.distances)
+        mean[i, :j] = torch.as_tensor(s.mean)
+        std[i, :j] = torch.as_tensor(s.std)
         joint_mask[i, :j] = True
         frame_mask[i, :t] = True
-        lengths[i], n_joints[i], crop_start[i] = t, j, s["crop_start"]
+        lengths[i], n_joints[i], crop_start[i] = t, j, s.crop_start
     return MotionBatch(
         motion,
         rest,
@@ -143,6 +166,6 @@ def collate_motion(samples: list[dict], window: int = 31, tpose_row: str = "self
         n_joints,
         crop_start,
         temporal_window_mask(lengths, n_t, window, tpose_row),
-        [s["character"] for s in samples],
-        [s["clip"] for s in samples],
+        [s.character for s in samples],
+        [s.clip for s in samples],
     )

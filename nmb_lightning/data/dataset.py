@@ -10,6 +10,7 @@ from torch.utils.data import Dataset
 
 from .augment import add_joint, remove_joints
 from .cache import MotionCache
+from .collate import Sample
 from .stats import normalize
 
 SNAKE_GROUP = "snakes"
@@ -75,7 +76,7 @@ class MotionDataset(Dataset):
     def n_joints(self, index: int) -> int:
         return len(self._static[self.clips[index].character]["parents"])
 
-    def __getitem__(self, index: int | tuple[int, int]) -> dict:
+    def __getitem__(self, index: int | tuple[int, int]) -> Sample:
         """``index`` or ``(index, seed)``: with a seed (from the sampler) the crop and the
         augmentation are a pure function of it."""
         index, seed = index if isinstance(index, tuple) else (index, None)
@@ -134,21 +135,19 @@ def model_sample(
     clip: str,
     crop_start: int = 0,
     source: str | None = None,
-) -> dict:
+) -> Sample:
     """The sample :func:`~nmb_lightning.data.collate_motion` batches, written in one place for
     training and inference: motion and rest pose z-scored with the character's statistics."""
-    out = {
-        "motion": normalize(motion, mean, std).astype(np.float32),
-        "rest": normalize(rest, mean, std).astype(np.float32),
-        "names": names,
-        "mean": mean,
-        "std": std,
-        "relations": np.asarray(relations, dtype=np.int64),
-        "distances": np.asarray(distances, dtype=np.int64),
-        "crop_start": crop_start,
-        "character": character,
-        "clip": clip,
-    }
-    if source is not None:
-        out["source"] = source
-    return out
+    return Sample(
+        normalize(motion, mean, std).astype(np.float32),
+        normalize(rest, mean, std).astype(np.float32),
+        names,
+        mean,
+        std,
+        np.asarray(relations, dtype=np.int64),
+        np.asarray(distances, dtype=np.int64),
+        crop_start,
+        character,
+        clip,
+        source,
+    )

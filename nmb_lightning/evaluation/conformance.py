@@ -23,7 +23,7 @@ import torch
 from ..blending.engine import BlendEngine
 from ..blending.schedules import Schedule
 from ..blending.timeline import Timeline
-from ..data.collate import MotionBatch, collate_motion
+from ..data.collate import MotionBatch, Sample, collate_motion
 from ..diffusion import NoiseSchedule, ddim_invert_step, ddim_step
 from ..diffusion.losses import ROT, geodesic_loss, masked_mse
 from ..model import MotionAutoencoder, build_model
@@ -83,7 +83,7 @@ class Golden:
             np.ascontiguousarray(np.transpose(a, (0, 3, 1, 2))[:, :n_t, : int(self.n_joints.max())])
         )
 
-    def samples(self, prefix: str = "input/", motion: np.ndarray | None = None) -> list[dict]:
+    def samples(self, prefix: str = "input/", motion: np.ndarray | None = None) -> list[Sample]:
         """Dataset-style samples from the golden skeleton inputs (``prefix`` picks the set)."""
         z = self.z
         n, lengths = z[prefix + "n_joints"], z[prefix + "lengths"]
@@ -92,22 +92,22 @@ class Golden:
             j, t = int(n[b]), int(lengths[b])
             x = motion[b] if motion is not None else np.zeros((j, 13, t), np.float32)
             out.append(
-                {
-                    "motion": np.transpose(x[:j, :, :t], (2, 0, 1)),
-                    "rest": z[prefix + "tpos_first_frame"][b, :j],
-                    "names": z[prefix + "joints_names_embs"][b, :j],
-                    "mean": z[prefix + "mean"][b, :j],
-                    "std": z[prefix + "std"][b, :j],
-                    "relations": z[prefix + "joints_relations"][b, :j, :j].astype(np.int64),
-                    "distances": z[prefix + "graph_dist"][b, :j, :j].astype(np.int64),
-                    "crop_start": int(z[prefix + "crop_start_ind"][b]),
-                    "character": f"skeleton {b}",
-                    "clip": f"golden {b}",
-                }
+                Sample(
+                    motion=np.transpose(x[:j, :, :t], (2, 0, 1)),
+                    rest=z[prefix + "tpos_first_frame"][b, :j],
+                    names=z[prefix + "joints_names_embs"][b, :j],
+                    mean=z[prefix + "mean"][b, :j],
+                    std=z[prefix + "std"][b, :j],
+                    relations=z[prefix + "joints_relations"][b, :j, :j].astype(np.int64),
+                    distances=z[prefix + "graph_dist"][b, :j, :j].astype(np.int64),
+                    crop_start=int(z[prefix + "crop_start_ind"][b]),
+                    character=f"skeleton {b}",
+                    clip=f"golden {b}",
+                )
             )
         return out
 
-    def batch(self, samples: list[dict]) -> MotionBatch:
+    def batch(self, samples: list[Sample]) -> MotionBatch:
         return collate_motion(samples, 31, "self")  # the golden files' temporal window
 
     def real_error(self, ours, ref, lengths=None, n_joints=None) -> float:
@@ -289,7 +289,7 @@ def _mix_checks(g: Golden, net: MotionAutoencoder, engine) -> list[Check]:
     want = _codes(z["output/mix_zsem"])
     controls = g.samples("input/mix_control_", z["input/mix_control_x"][0])
     for c in controls:
-        c["crop_start"] = 0  # the engine encodes each control clip-locally (spec E.4)
+        c.crop_start = 0  # the engine encodes each control clip-locally (spec E.4)
     pair = g.batch(controls)
     gen = g.batch(g.samples("input/mix_gen_", z["input/mix_x_t"]))
     with torch.no_grad():

@@ -51,7 +51,7 @@ def test_normalisation_round_trips(datamodule):
     raw = ds.cache.load_clip(ref.character, ref.stem)
     ds.random_crop = False
     item = ds[0]
-    back = denormalize(item["motion"], item["mean"], item["std"])
+    back = denormalize(item.motion, item.mean, item.std)
     np.testing.assert_allclose(back, raw[:40], atol=1e-4)
     x = np.random.default_rng(0).normal(size=(5, 3, 13))
     m, s = np.ones((3, 13)), np.full((3, 13), 2.0)

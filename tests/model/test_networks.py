@@ -6,28 +6,28 @@ import numpy as np
 import pytest
 import torch
 
-from nmb_lightning.data.collate import collate_motion
+from nmb_lightning.data.collate import Sample, collate_motion
 from nmb_lightning.model import build_model
 from nmb_lightning.model.embedding import sinusoidal
 from nmb_lightning.motion import Skeleton
 
 
-def _item(n_joints: int, n_frames: int, seed: int, dim: int = 16) -> dict:
+def _item(n_joints: int, n_frames: int, seed: int, dim: int = 16) -> Sample:
     rng = np.random.default_rng(seed)
     parents = np.array([-1] + [int(rng.integers(0, j)) for j in range(1, n_joints)])
     skel = Skeleton([str(i) for i in range(n_joints)], parents, np.ones((n_joints, 3)))
-    return {
-        "motion": rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
-        "rest": rng.normal(size=(n_joints, 13)).astype(np.float32),
-        "names": rng.normal(size=(n_joints, dim)).astype(np.float32),
-        "mean": np.zeros((n_joints, 13), np.float32),
-        "std": np.ones((n_joints, 13), np.float32),
-        "relations": skel.relations(),
-        "distances": skel.distances(),
-        "crop_start": 3,
-        "character": f"c{seed}",
-        "clip": f"c{seed}_0",
-    }
+    return Sample(
+        motion=rng.normal(size=(n_frames, n_joints, 13)).astype(np.float32),
+        rest=rng.normal(size=(n_joints, 13)).astype(np.float32),
+        names=rng.normal(size=(n_joints, dim)).astype(np.float32),
+        mean=np.zeros((n_joints, 13), np.float32),
+        std=np.ones((n_joints, 13), np.float32),
+        relations=skel.relations(),
+        distances=skel.distances(),
+        crop_start=3,
+        character=f"c{seed}",
+        clip=f"c{seed}_0",
+    )
 
 
 @pytest.fixture(scope="module")
