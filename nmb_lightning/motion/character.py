@@ -14,7 +14,7 @@ import dataclasses
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -170,13 +170,6 @@ class Character:
     @property
     def n_joints(self) -> int:
         return len(self.names)
-
-    @cached_property
-    def skeleton(self) -> Skeleton:
-        """The canonical rest skeleton (names, parents, canonical offsets)."""
-        if self.offsets is None:
-            raise ValueError(f"character {self.name}: known from a checkpoint only, no rest pose")
-        return Skeleton(self.names, self.parents, self.offsets)
 
     def matches(self, names: list[str] | tuple[str, ...], parents) -> bool:
         """The same joints in the same order with the same parents (:func:`same_topology`)."""
