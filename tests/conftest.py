@@ -10,6 +10,53 @@ import pytest
 
 from . import cli
 
+# --- two test processes (pytest-xdist: ``-n 2`` in pyproject's addopts) ----------------------
+# Each xdist worker runs its own tests and the command lines they start. At torch's default of
+# one thread per core, the two workers' jobs would run four busy OpenMP threads on the 2-core
+# CI machine, and spinning threads preempted by the other process cost far more than a second
+# thread gains (measured 2026-12-25: two 60-step tiny trainings at once took 100 s with 2
+# threads each, 38 s with 1; one alone, 26-30 s with 2 and 37-44 s with 1). So a worker and
+# everything it starts use one thread (a command given OMP_NUM_THREADS of its own keeps it),
+# set before torch is imported: the forkserver of tests/cli.py and real subprocesses inherit
+# it. (A serial run's in-process tests after tests/model/ run on one thread too: the reference
+# conformance test sets it.)
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if "torch" in sys.modules:  # imported already (by a plugin): it read the default
+        sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
+
+# The longest tests (by function name) with the seconds each took in a serial run on the
+# 2-core VM (2026-12-25), used only to order them: with ``--maxschedchunk=1`` the two workers
+# take tests one at a time from one queue, in order, and starting with the longest
+# (longest-processing-time first) keeps a long test from starting last on one worker while
+# the other has nothing left to run. Workers only: a serial run keeps the file order. A test
+# renamed or missing here only loses its place.
+LONGEST = {
+    "test_overfits_one_clip": 122,
+    "test_blend_operator_in_headless_blender": 97,  # 37 of them building tiny_run
+    "test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once": 65,
+    "test_ablation_multirun_and_report": 64,
+    "test_wheel_installs_trains_and_blends_from_an_empty_folder": 58,
+    "test_ddp_inside_multirun_jobs": 51,
+    "test_optuna_study_prunes_resumes_and_reports": 39,
+    "test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once": 33,
+    "test_blends_from_the_checkpoint_alone": 27,
+    "test_multirun_with_a_failing_job_and_rerun": 27,
+    "test_paper_experiment_on_truebones": 25,
+    "test_the_study_scores_real_frames_beside_the_methods": 24,
+    "test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes": 23,
+    "test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache": 22,
+    "test_a_training_run_prints_no_library_tips_or_deprecation_notes": 21,
+    "test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice": 19,
+    "test_ddp_on_two_cpu_processes": 17,
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # a stable sort: the same order in every worker
+        items.sort(key=lambda item: -LONGEST.get(getattr(item, "originalname", item.name), 0))
+
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("NMB_SHARED_DATA", REPO.parent / "shared" / "data"))
 
