@@ -252,15 +252,15 @@ def process_character(job: _Job) -> PreprocessOutcome:
     cdir = character_dir(job.out_dir, job.name)
     if (cdir / CHARACTER_FILE).exists():
         try:
-            old = read_character(job.out_dir, job.name)
+            _, old_clips, old_hash = read_character(job.out_dir, job.name)
         except CacheError:
-            old = None
-        if old is not None and old[2] == digest:
+            old_hash = None
+        if old_hash == digest:
             return PreprocessOutcome(
                 job.name,
                 "up to date",
-                len(old[1]),
-                sum(c.n_frames for c in old[1]),
+                len(old_clips),
+                sum(c.n_frames for c in old_clips),
                 input_hash=digest,
             )
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
