@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -25,30 +26,30 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     if "torch" in sys.modules:  # imported already (by a plugin): it read the default
         sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
-# The longest tests (by function name) with the seconds each took in a serial run on the
-# 2-core VM (2026-12-25), used only to order them: with ``--maxschedchunk=1`` the two workers
-# take tests one at a time from one queue, in order, and starting with the longest
+# The longest tests (by function name) with the seconds each took on a worker of a two-worker
+# run on the 2-core VM (2026-12-25), used only to order them: with ``--maxschedchunk=1`` the
+# two workers take tests one at a time from one queue, in order, and starting with the longest
 # (longest-processing-time first) keeps a long test from starting last on one worker while
 # the other has nothing left to run. Workers only: a serial run keeps the file order. A test
 # renamed or missing here only loses its place.
 LONGEST = {
-    "test_overfits_one_clip": 122,
-    "test_blend_operator_in_headless_blender": 97,  # 37 of them building tiny_run
-    "test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once": 65,
-    "test_ablation_multirun_and_report": 64,
-    "test_wheel_installs_trains_and_blends_from_an_empty_folder": 58,
-    "test_ddp_inside_multirun_jobs": 51,
-    "test_optuna_study_prunes_resumes_and_reports": 39,
-    "test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once": 33,
-    "test_blends_from_the_checkpoint_alone": 27,
-    "test_multirun_with_a_failing_job_and_rerun": 27,
-    "test_paper_experiment_on_truebones": 25,
-    "test_the_study_scores_real_frames_beside_the_methods": 24,
-    "test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes": 23,
-    "test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache": 22,
-    "test_a_training_run_prints_no_library_tips_or_deprecation_notes": 21,
-    "test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice": 19,
-    "test_ddp_on_two_cpu_processes": 17,
+    "test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once": 105,
+    "test_ablation_multirun_and_report": 87,
+    "test_optuna_study_prunes_resumes_and_reports": 65,
+    "test_ddp_inside_multirun_jobs": 61,
+    "test_wheel_installs_trains_and_blends_from_an_empty_folder": 57,
+    "test_overfits_one_clip": 50,
+    "test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once": 49,
+    "test_blend_operator_in_headless_blender": 48,
+    "test_paper_experiment_on_truebones": 39,
+    "test_multirun_with_a_failing_job_and_rerun": 39,
+    "test_blends_from_the_checkpoint_alone": 34,
+    "test_the_study_scores_real_frames_beside_the_methods": 23,
+    "test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice": 17,
+    "test_evaluate_cli_writes_the_tables": 17,
+    "test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes": 15,
+    "test_ddp_on_two_cpu_processes": 14,
+    "test_a_training_run_prints_no_library_tips_or_deprecation_notes": 14,
 }
 
 
@@ -116,6 +117,29 @@ def small_bvh() -> str:
 
 
 # --- the generated zoo: data every checkout has ---------------------------------------------
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """``build(folder)`` run once per test run, not once per xdist worker: the workers share
+    one folder beside their own temporary folders; the first to need it builds it under a file
+    lock while the other waits, and a ``<name>.built`` marker beside it says it is complete (a
+    build that failed is tried afresh). What is built here the tests only read, or write
+    through the package's own inter-process locks (a data folder's ``.prepare.lock``), as
+    parallel sweep jobs do."""
+    from nmb_lightning.utils.fs import file_lock
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the run's folder, above every worker's own
+    folder, done = base / f"shared_{name}", base / f"shared_{name}.built"
+    with file_lock(base / f"shared_{name}.lock"):
+        if not done.exists():
+            if folder.exists():
+                shutil.rmtree(folder)
+            folder.mkdir()
+            build(folder)
+            done.touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def zoo_cache(tmp_path_factory) -> Path:
     """The procedural zoo, preprocessed with zero name embeddings (mixed topologies, 14
@@ -123,10 +147,10 @@ def zoo_cache(tmp_path_factory) -> Path:
     from nmb_lightning.data.preprocess import preprocess
     from nmb_lightning.zoo.folder import ensure_zoo
 
-    root = tmp_path_factory.mktemp("zoo")
-    out = root / "cache"
-    preprocess(ensure_zoo(root), out, embedder="zeros", progress=False)
-    return out
+    def build(root: Path) -> None:
+        preprocess(ensure_zoo(root), root / "cache", embedder="zeros", progress=False)
+
+    return built_once(tmp_path_factory, "zoo", build) / "cache"
 
 
 # --- a tiny trained checkpoint, shared by blending and evaluation tests -------------------
@@ -143,6 +167,7 @@ def _train_tiny(root: Path, run: Path, *extra: str) -> Path:
         "model.net.d=32",
         "model.net.layers=1",
         "model.net.ffn=64",
+        "callbacks.blend_preview.steps=2",  # the preview's 10 steps are a third of a tiny run
         "trainer.max_steps=20",
         "trainer.val_check_interval=20",
         "trainer.limit_val_batches=1",
@@ -161,10 +186,9 @@ def _train_tiny(root: Path, run: Path, *extra: str) -> Path:
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory) -> dict:
     """Train d=32, 1 layer, 20 steps on the zoo (zero name embeddings): about 30 s."""
-    root = tmp_path_factory.mktemp("blend_run")
-    ckpt = _train_tiny(root, root / "run")
+    root = built_once(tmp_path_factory, "blend_run", lambda r: _train_tiny(r, r / "run"))
     return {
-        "ckpt": ckpt,
+        "ckpt": root / "run" / "checkpoints" / "last.ckpt",
         "data_dir": root / "data",
         "zoo": root / "data" / "zoo" / "seed_0",
         "root": root,
@@ -172,9 +196,12 @@ def tiny_run(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="session")
-def tiny_anytop(tiny_run) -> Path:
+def tiny_anytop(tmp_path_factory, tiny_run) -> Path:
     """The AnyTop baseline, as tiny, on the same data."""
-    return _train_tiny(tiny_run["root"], tiny_run["root"] / "anytop", "model=anytop")
+    run = built_once(
+        tmp_path_factory, "anytop", lambda r: _train_tiny(tiny_run["root"], r, "model=anytop")
+    )
+    return run / "checkpoints" / "last.ckpt"
 
 
 @pytest.fixture(scope="session")

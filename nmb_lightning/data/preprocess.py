@@ -239,8 +239,9 @@ class _Job:
     strict: bool
 
 
-def process_character(job: _Job) -> PreprocessOutcome:
-    t0 = time.perf_counter()
+def _inputs_digest(job: _Job) -> str:
+    """The digest of everything a character's cache entry is made from: its BVH files, the
+    settings, its group, face joints and tables."""
     extra = {
         "settings": job.settings,
         "group": job.group,
@@ -248,21 +249,30 @@ def process_character(job: _Job) -> PreprocessOutcome:
         "tables": [Path(t).read_text() for t in job.face_tables],
         "bvh": job.keep_bvh,
     }
-    digest = _hash_inputs(job.files, job.raw_dir, extra)
+    return _hash_inputs(job.files, job.raw_dir, extra)
+
+
+def _if_up_to_date(job: _Job, digest: str) -> PreprocessOutcome | None:
+    """The "up to date" outcome when the cached character was made from these very inputs."""
+    if not (character_dir(job.out_dir, job.name) / CHARACTER_FILE).exists():
+        return None
+    try:
+        _, old_clips, old_hash = read_character(job.out_dir, job.name)
+    except CacheError:
+        return None
+    if old_hash != digest:
+        return None
+    n_frames = sum(c.n_frames for c in old_clips)
+    return PreprocessOutcome(job.name, "up to date", len(old_clips), n_frames, input_hash=digest)
+
+
+def process_character(job: _Job) -> PreprocessOutcome:
+    t0 = time.perf_counter()
+    digest = _inputs_digest(job)
+    fresh = _if_up_to_date(job, digest)
+    if fresh is not None:
+        return fresh
     cdir = character_dir(job.out_dir, job.name)
-    if (cdir / CHARACTER_FILE).exists():
-        try:
-            _, old_clips, old_hash = read_character(job.out_dir, job.name)
-        except CacheError:
-            old_hash = None
-        if old_hash == digest:
-            return PreprocessOutcome(
-                job.name,
-                "up to date",
-                len(old_clips),
-                sum(c.n_frames for c in old_clips),
-                input_hash=digest,
-            )
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
         shutil.rmtree(cdir)
@@ -527,17 +537,23 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
         disable=not progress,
         transient=True,
     )
-    results: list[PreprocessOutcome] = []
+    # Up-to-date characters are found here, before any worker starts: a pool costs a fresh
+    # interpreter per worker where the start method is not fork, as in a joblib sweep's job
+    # (loky). Measured 2026-12-25 on the zoo: such a job's up-to-date check took 9.7 s in two
+    # new interpreters, 0.5 s here; a two-job joblib sweep, 33.5 s -> 19.7 s.
+    results = [r for r in (_if_up_to_date(j, _inputs_digest(j)) for j in jobs) if r is not None]
+    fresh = {r.name for r in results}
+    jobs_left = [j for j in jobs if j.name not in fresh]
     with bar:
-        task = bar.add_task("chars", total=len(jobs), name="")
-        if workers <= 1 or len(jobs) == 1:
-            for job in jobs:
+        task = bar.add_task("chars", total=len(jobs), completed=len(results), name="")
+        if workers <= 1 or len(jobs_left) <= 1:
+            for job in jobs_left:
                 bar.update(task, name=job.name)
                 results.append(process_character(job))
                 bar.advance(task)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(process_character, j): j.name for j in jobs}
+                futures = {pool.submit(process_character, j): j.name for j in jobs_left}
                 for fut in as_completed(futures):
                     results.append(fut.result())
                     bar.update(task, name=futures[fut])

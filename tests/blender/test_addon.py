@@ -21,6 +21,7 @@ from nmb_lightning.commands.addon import main
 from nmb_lightning.motion import load_bvh
 from nmb_lightning.motion.reconstruct import positions_of
 
+from .. import cli
 from ..conftest import REPO, requires_shared
 
 DRIVER = Path(__file__).with_name("addon_driver.py")
@@ -112,7 +113,7 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
     # the same blend from the command line, on the files the add-on exported: same output
     work = blend_dir.parent
     ref, tgt = zones["ref_clip"], zones["tgt_clip"]
-    again = subprocess.run(
+    again = cli.run(
         [
             sys.executable,
             "-m",
@@ -135,8 +136,8 @@ def test_blend_operator_in_headless_blender(tiny_run, shared_data, tmp_path):
         timeout=600,
     )
     assert again.returncode == 0, again.stderr[-2000:]
-    cli = load_bvh(tmp_path / "cli" / "blend.bvh")
-    np.testing.assert_allclose(positions_of(cli), positions_of(ours), atol=1e-4 * scale)
+    from_cli = load_bvh(tmp_path / "cli" / "blend.bvh")
+    np.testing.assert_allclose(positions_of(from_cli), positions_of(ours), atol=1e-4 * scale)
     assert Path(ref).parent.parent == work
     # the add-on's timings are parts of the Blender run the test timed around it
     sec = r["seconds"]

@@ -29,6 +29,7 @@ def tiny(data_dir: Path) -> list[str]:
         "model.net.d=32",
         "model.net.layers=1",
         "model.net.ffn=64",
+        "callbacks.blend_preview.steps=2",
         "trainer.max_steps=6",
         "trainer.val_check_interval=3",
         "trainer.limit_val_batches=1",
@@ -54,9 +55,6 @@ def test_ablation_multirun_and_report(tiny_run, tmp_path):
         "-m",
         f"hydra.sweep.dir={sweep}",
         *tiny(tiny_run["data_dir"]),
-        "hydra/launcher=joblib",
-        "hydra.launcher.n_jobs=2",
-        "threads=1",
         "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim,nla_euler,gt],probes:true,"
         f"groundtruth:false,pairs:{{n_per_skel:1,limit:2}},fid_ckpt:'{tiny_run['ckpt']}'}}",
         "+ablation=none,wo_rot",

@@ -1,4 +1,8 @@
-"""Learning is real: a small model overfits one clip, its validation loss falling over 5x."""
+"""Learning is real: a small model overfits one clip, its validation loss falling over 5x.
+
+One layer and two crops a step (the cheapest setting found that clears 5x with room: 8.1x in
+320 steps, 47 s on one thread of the 2-core VM, where two layers and four crops took 99 s for
+6.7x in 160 steps; local measurements of 2026-12-25)."""
 
 from __future__ import annotations
 
@@ -14,7 +18,8 @@ from nmb_lightning.model import build_model
 
 from ..conftest import requires_shared
 
-STEPS = 160
+STEPS = 320
+CROPS = 2
 
 
 @requires_shared
@@ -29,8 +34,8 @@ def test_overfits_one_clip(shared_data, tmp_path):
     dm.setup()
     torch.manual_seed(0)
     module = NMBLitModule(
-        build_model(dm.embedding_dim, d=64, layers=2, heads=4, ffn=256, dropout=0.0),
-        optimizer=lambda params: torch.optim.AdamW(params, lr=4e-3),
+        build_model(dm.embedding_dim, d=64, layers=1, heads=4, ffn=256, dropout=0.0),
+        optimizer=lambda params: torch.optim.AdamW(params, lr=6e-3),
     )
     ds = dm.train_set
     ds.random_crop = False
@@ -46,7 +51,7 @@ def test_overfits_one_clip(shared_data, tmp_path):
     ds.random_crop = True
     module.train()
     for step in range(STEPS):
-        batch = collate_motion([ds[(0, 4 * step + k)] for k in range(4)])  # 4 random crops
+        batch = collate_motion([ds[(0, CROPS * step + k)] for k in range(CROPS)])  # random crops
         loss = module.losses(batch)["loss"]
         opt.zero_grad()
         loss.backward()

@@ -22,16 +22,19 @@ def sweep_command(*overrides: str) -> list[str]:
     return [sys.executable, "-m", "nmb_lightning.train", "-m", *overrides]
 
 
-def tiny_sweep(sweep, tmp_path, steps: int) -> list[str]:
-    """A multirun of the tiny network on the zoo: ``steps`` steps, validated at the end."""
+def tiny_sweep(sweep, data_dir, steps: int) -> list[str]:
+    """A multirun of the tiny network on the zoo: ``steps`` steps, validated at the end. The
+    data folder is the session's prepared one (``tiny_run``'s), which the jobs only read: each
+    test generating a zoo of its own cost ~10 s."""
     return [
         f"hydra.sweep.dir={sweep}",
-        f"data.data_dir={tmp_path / 'data'}",
+        f"data.data_dir={data_dir}",
         "data.embedder=zeros",
         "data.batch_size=4",
         "model.net.d=32",
         "model.net.layers=1",
         "model.net.ffn=64",
+        "callbacks.blend_preview.steps=2",
         f"trainer.max_steps={steps}",
         f"trainer.val_check_interval={steps}",
         "trainer.limit_val_batches=1",
@@ -40,10 +43,10 @@ def tiny_sweep(sweep, tmp_path, steps: int) -> list[str]:
     ]
 
 
-def test_multirun_with_a_failing_job_and_rerun(tmp_path):
+def test_multirun_with_a_failing_job_and_rerun(tiny_run, tmp_path):
     sweep = tmp_path / "sweep"
     args = sweep_command(
-        *tiny_sweep(sweep, tmp_path, steps=4),
+        *tiny_sweep(sweep, tiny_run["data_dir"], steps=4),
         "callbacks.model_checkpoint.every_n_train_steps=4",
         "evaluate={steps:2,settings:[in_skel],methods:[ours_ddim],probes:false,"
         "groundtruth:false,pairs:{n_per_skel:1,limit:1}}",
@@ -64,7 +67,7 @@ def test_multirun_with_a_failing_job_and_rerun(tmp_path):
     assert (sweep / "1" / "failed.json").exists()  # job 1 was tried again and failed again
 
 
-def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_path):
+def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tiny_run, tmp_path):
     """The basic launcher runs every job in the driver's process: a SIGKILL at job 0's step 3
     kills the whole sweep. The same command again resumes job 0 from its step-2 last.ckpt
     (not from step 0, and not taken as done), runs job 1, and the sweep's report builds."""
@@ -72,7 +75,7 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
     args = [
         "nmb_lightning.train",
         "-m",
-        *tiny_sweep(sweep, tmp_path, steps=4),
+        *tiny_sweep(sweep, tiny_run["data_dir"], steps=4),
         "callbacks.model_checkpoint.every_n_train_steps=2",
         "seed=1,2",
     ]
@@ -123,7 +126,7 @@ def test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once(tmp_pa
 
 
 @pytest.mark.slow
-def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
+def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tiny_run, tmp_path):
     """hydra/launcher=joblib runs the jobs in worker processes: SIGKILL the driver and its
     workers (the whole process group, as a lost terminal or a pre-empted node does) once a
     job has saved a checkpoint; the same command again finishes every job exactly once."""
@@ -131,7 +134,8 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
     args = sweep_command(
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
-        *tiny_sweep(sweep, tmp_path, steps=20),
+        # killed at its first checkpoint (step 2): 6 steps (over a second) to spare
+        *tiny_sweep(sweep, tiny_run["data_dir"], steps=8),
         "threads=1",
         "callbacks.model_checkpoint.every_n_train_steps=2",
         "seed=1,2",
@@ -159,11 +163,11 @@ def test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once(tmp_path):
     resumed = again.stdout.count("resuming the interrupted job")
     assert resumed >= 1
     for job in (sweep / "0", sweep / "1"):
-        assert torch.load(job / "checkpoints/last.ckpt", weights_only=True)["global_step"] == 20
+        assert torch.load(job / "checkpoints/last.ckpt", weights_only=True)["global_step"] == 8
         assert json.loads((job / "job.json").read_text())["state"] == "done"
 
 
-def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tmp_path):
+def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tiny_run, tmp_path):
     """A driver SIGKILLed alone leaves its joblib workers running their jobs (measured: they
     finish them). The same command again must not train such a job a second time into the
     same folder: it waits for the job's lock, then finds it done. Here the test process plays
@@ -172,7 +176,7 @@ def test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice(tmp_path)
 
     sweep = tmp_path / "sweep"
     args = sweep_command(
-        *tiny_sweep(sweep, tmp_path, steps=2),
+        *tiny_sweep(sweep, tiny_run["data_dir"], steps=2),
         "threads=1",
         "seed=1,2",
     )

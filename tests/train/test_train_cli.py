@@ -65,6 +65,7 @@ def tiny(cache: Path) -> list[str]:
         "model.net.d=32",
         "model.net.layers=1",
         "model.net.ffn=64",
+        "callbacks.blend_preview.steps=2",
     ]
 
 
