@@ -114,6 +114,12 @@ def _child(argv, env, cwd, out, err, new_session, preexec) -> None:
         import torch
 
         torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
+    # The server's spawn-style start left this process's multiprocessing default at
+    # "forkserver"; a command run as ``python -m`` starts with the platform's own ("fork" on
+    # Linux), and a worker pool it makes must cost what it costs there.
+    import multiprocessing
+
+    multiprocessing.set_start_method(None, force=True)
     os.chdir(cwd)
     sys.path.insert(0, cwd)  # as ``python -m`` puts its working directory first
     for stream in (sys.stdout, sys.stderr):  # kept: handlers made at import hold them

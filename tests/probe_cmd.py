@@ -5,13 +5,19 @@ from __future__ import annotations
 
 import atexit
 import json
+import multiprocessing
 import os
 import sys
 import time
 
 if __name__ == "__main__":
     mode = sys.argv[1]
-    seen = {"argv": sys.argv[1:], "cwd": os.getcwd(), "probe": os.environ.get("NMB_PROBE")}
+    seen = {
+        "argv": sys.argv[1:],
+        "cwd": os.getcwd(),
+        "probe": os.environ.get("NMB_PROBE"),
+        "start_method": multiprocessing.get_start_method(),  # what a worker pool here costs
+    }
     print(json.dumps(seen), flush=True)
     print("to stderr", file=sys.stderr)
     if mode == "raise":

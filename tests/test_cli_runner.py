@@ -29,7 +29,12 @@ def test_a_forked_command_sees_and_ends_as_a_real_one(tmp_path, args, code):
     assert forked.returncode == real.returncode == code
     assert forked.stdout == real.stdout
     seen = json.loads(forked.stdout.splitlines()[0])
-    assert seen == {"argv": list(args), "cwd": str(tmp_path), "probe": "seen"}
+    assert seen == {
+        "argv": list(args),
+        "cwd": str(tmp_path),
+        "probe": "seen",
+        "start_method": json.loads(real.stdout.splitlines()[0])["start_method"],
+    }
     assert forked.stderr.splitlines()[0] == real.stderr.splitlines()[0] == "to stderr"
     assert forked.stderr.splitlines()[-1] == real.stderr.splitlines()[-1]
     assert ("at exit" in forked.stdout) == (args[0] == "atexit")
