@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import shutil
 import tempfile
 from pathlib import Path
 
-from . import Result, rate_result, register, repeat
+from . import Result, rate_result, register, repeat, time_result
 from .motion import FULL_TRUEBONES_FRAMES, shared_data_dir
 
 
@@ -36,6 +37,7 @@ def _preprocess_rate(raw: Path, repeats: int, workers: int, label: str) -> Resul
 @register("preprocess")
 def bench_preprocess(repeats: int) -> list[Result]:
     from ..data.datamodule import MotionDataModule
+    from ..data.preprocess import preprocess
     from ..zoo import ensure_zoo
 
     repeats = max(3, repeats // 2)
@@ -48,6 +50,34 @@ def bench_preprocess(repeats: int) -> list[Result]:
         )
         dm.prepare_data()
         dm.setup()
+
+        def check():  # what every training job pays at its start on a prepared data folder
+            preprocess(zoo, Path(tmp) / "cache", workers=2, embedder="zeros", progress=False)
+
+        rows.append(
+            time_result(
+                "preprocess",
+                "uptodate_check",
+                repeat(check, repeats),
+                note="the zoo's cache, already up to date, checked again with workers=2",
+            )
+        )
+        # where new processes start fresh interpreters (a joblib sweep's loky worker, spawn):
+        # a worker pool here would cost seconds (2.5 s at a28a2da), so the check starts none
+        default = multiprocessing.get_start_method()
+        multiprocessing.set_start_method("forkserver", force=True)
+        try:
+            seconds = repeat(check, repeats)
+        finally:
+            multiprocessing.set_start_method(default, force=True)
+        rows.append(
+            time_result(
+                "preprocess",
+                "uptodate_check_forkserver",
+                seconds,
+                note="the same check with multiprocessing's start method set to forkserver",
+            )
+        )
         loader = dm.train_dataloader()
         n_batches = len(loader)
 
