@@ -27,29 +27,29 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
         sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 # The longest tests (by function name) with the seconds each took on a worker of a two-worker
-# run on the 2-core VM (2026-12-25), used only to order them: with ``--maxschedchunk=1`` the
-# two workers take tests one at a time from one queue, in order, and starting with the longest
-# (longest-processing-time first) keeps a long test from starting last on one worker while
-# the other has nothing left to run. Workers only: a serial run keeps the file order. A test
-# renamed or missing here only loses its place.
+# run on the 2-core VM (reports/suite/2026-12-25-85d4d4b.txt), used only to order them: with
+# ``--maxschedchunk=1`` the two workers take tests one at a time from one queue, in order, and
+# starting with the longest (longest-processing-time first) keeps a long test from starting
+# last on one worker while the other has nothing left to run. Workers only: a serial run keeps
+# the file order. A test renamed or missing here only loses its place.
 LONGEST = {
-    "test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once": 105,
-    "test_ablation_multirun_and_report": 87,
-    "test_optuna_study_prunes_resumes_and_reports": 65,
-    "test_ddp_inside_multirun_jobs": 61,
-    "test_wheel_installs_trains_and_blends_from_an_empty_folder": 57,
-    "test_overfits_one_clip": 50,
-    "test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once": 49,
-    "test_blend_operator_in_headless_blender": 48,
-    "test_paper_experiment_on_truebones": 39,
-    "test_multirun_with_a_failing_job_and_rerun": 39,
-    "test_blends_from_the_checkpoint_alone": 34,
-    "test_the_study_scores_real_frames_beside_the_methods": 23,
-    "test_a_job_still_running_elsewhere_is_waited_for_not_trained_twice": 17,
-    "test_evaluate_cli_writes_the_tables": 17,
-    "test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes": 15,
-    "test_ddp_on_two_cpu_processes": 14,
-    "test_a_training_run_prints_no_library_tips_or_deprecation_notes": 14,
+    "test_ablation_multirun_and_report": 57,
+    "test_wheel_installs_trains_and_blends_from_an_empty_folder": 48,
+    "test_overfits_one_clip": 48,
+    "test_sigkilled_joblib_sweep_resumes_and_finishes_each_job_once": 40,
+    "test_optuna_study_prunes_resumes_and_reports": 40,
+    "test_ddp_inside_multirun_jobs": 29,
+    "test_blend_operator_in_headless_blender": 27,
+    "test_paper_experiment_on_truebones": 25,
+    "test_the_study_scores_real_frames_beside_the_methods": 22,
+    "test_blends_from_the_checkpoint_alone": 17,
+    "test_training_on_a_full_disk_keeps_its_last_checkpoint_and_resumes": 13,
+    "test_evaluate_cli_writes_the_tables": 13,
+    "test_sigkilled_multirun_driver_resumes_its_job_and_finishes_each_once": 12,
+    "test_two_first_blends_on_a_fresh_data_folder_share_one_zoo_cache": 12,
+    "test_a_training_run_prints_no_library_tips_or_deprecation_notes": 12,
+    "test_ddp_two_processes_match_one": 11,
+    "test_ddp_on_two_cpu_processes": 11,
 }
 
 

@@ -539,8 +539,10 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
     )
     # Up-to-date characters are found here, before any worker starts: a pool costs a fresh
     # interpreter per worker where the start method is not fork, as in a joblib sweep's job
-    # (loky). Measured 2026-12-25 on the zoo: such a job's up-to-date check took 9.7 s in two
-    # new interpreters, 0.5 s here; a two-job joblib sweep, 33.5 s -> 19.7 s.
+    # (loky). Measured 2026-12-25 on the zoo: such a job took 9.7 s from its Trainer to its
+    # first step (the check's two new interpreters), 0.5 s with the check here; a two-job
+    # joblib sweep, 33.5 s -> 19.7 s. (A stale character's inputs are hashed twice: here and
+    # in its worker.)
     results = [r for r in (_if_up_to_date(j, _inputs_digest(j)) for j in jobs) if r is not None]
     fresh = {r.name for r in results}
     jobs_left = [j for j in jobs if j.name not in fresh]
