@@ -139,15 +139,15 @@ def model_sample(
     """The sample :func:`~nmb_lightning.data.collate_motion` batches, written in one place for
     training and inference: motion and rest pose z-scored with the character's statistics."""
     return Sample(
-        normalize(motion, mean, std).astype(np.float32),
-        normalize(rest, mean, std).astype(np.float32),
-        names,
-        mean,
-        std,
-        np.asarray(relations, dtype=np.int64),
-        np.asarray(distances, dtype=np.int64),
-        crop_start,
-        character,
-        clip,
-        source,
+        motion=normalize(motion, mean, std).astype(np.float32),
+        rest=normalize(rest, mean, std).astype(np.float32),
+        names=names,
+        mean=mean,
+        std=std,
+        relations=np.asarray(relations, dtype=np.int64),
+        distances=np.asarray(distances, dtype=np.int64),
+        crop_start=crop_start,
+        character=character,
+        clip=clip,
+        source=source,
     )

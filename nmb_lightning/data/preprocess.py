@@ -266,12 +266,10 @@ def _if_up_to_date(job: _Job, digest: str) -> PreprocessOutcome | None:
     return PreprocessOutcome(job.name, "up to date", len(old_clips), n_frames, input_hash=digest)
 
 
-def process_character(job: _Job) -> PreprocessOutcome:
+def build_character(job: _Job, digest: str) -> PreprocessOutcome:
+    """Build one character's cache entry from inputs hashing to ``digest`` (the caller found
+    it stale or missing)."""
     t0 = time.perf_counter()
-    digest = _inputs_digest(job)
-    fresh = _if_up_to_date(job, digest)
-    if fresh is not None:
-        return fresh
     cdir = character_dir(job.out_dir, job.name)
     if cdir.exists():  # stale or half-written: the record goes first, then everything else
         (cdir / CHARACTER_FILE).unlink(missing_ok=True)
@@ -541,9 +539,9 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
     # interpreter per worker where the start method is not fork, as in a joblib sweep's job
     # (loky). Measured 2026-12-25 on the zoo: such a job took 9.7 s from its Trainer to its
     # first step (the check's two new interpreters), 0.5 s with the check here; a two-job
-    # joblib sweep, 33.5 s -> 19.7 s. (A stale character's inputs are hashed twice: here and
-    # in its worker.)
-    results = [r for r in (_if_up_to_date(j, _inputs_digest(j)) for j in jobs) if r is not None]
+    # joblib sweep, 33.5 s -> 19.7 s.
+    digests = {j.name: _inputs_digest(j) for j in jobs}
+    results = [r for j in jobs if (r := _if_up_to_date(j, digests[j.name])) is not None]
     fresh = {r.name for r in results}
     jobs_left = [j for j in jobs if j.name not in fresh]
     with bar:
@@ -551,11 +549,13 @@ def _run_jobs(jobs: list[_Job], workers: int, progress: bool) -> list[Preprocess
         if workers <= 1 or len(jobs_left) <= 1:
             for job in jobs_left:
                 bar.update(task, name=job.name)
-                results.append(process_character(job))
+                results.append(build_character(job, digests[job.name]))
                 bar.advance(task)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = {pool.submit(process_character, j): j.name for j in jobs_left}
+                futures = {
+                    pool.submit(build_character, j, digests[j.name]): j.name for j in jobs_left
+                }
                 for fut in as_completed(futures):
                     results.append(fut.result())
                     bar.update(task, name=futures[fut])

@@ -131,7 +131,7 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
         )
 
     studied = bool(cfg.get("fid_study")) and "in_skel" in cfg.settings  # why FID ranks so
-    strips: list[dict] = []
+    strip: dict = {}  # the first model output's frames: what reports draw, without the model
     made: dict = {}  # the in-skeleton codes, which the FID study reads again
     for setting in cfg.settings:
         pairs = lists["in_skel" if setting == "in_skel" else "x_skel"]
@@ -140,17 +140,15 @@ def evaluate_model(model: LoadedModel, cfg: DictConfig) -> dict:
             methods = [m for m in methods if m != "anytop"]
         keep = made if studied and setting == "in_skel" else None
         for method in methods:
-            strip = {} if not strips else None  # the first model output's frames
-            results.append(evaluate_pairs(ev, setting, method, pairs, progress, keep, strip))
-            if strip:
-                strips.append(strip)
+            first = None if strip else strip  # filled by the first method that blends
+            results.append(evaluate_pairs(ev, setting, method, pairs, progress, keep, first))
     study = None
     if studied:
         from .fid_study import fid_study
 
         study = fid_study(ev, lists["in_skel"], made=made)
-    if strips:  # the first NMB output's frames: what reports draw, without the model
-        save_npz(out / STRIP_FILE, **strips[0], steps=np.asarray(int(cfg.steps)))
+    if strip:
+        save_npz(out / STRIP_FILE, **strip, steps=np.asarray(int(cfg.steps)))
     record = {
         **started,
         "checkpoint": str(model.path),
